@@ -1,0 +1,11 @@
+"""Aerial Docking Workbench: plan, re-plan and simulate multirotor docking onto a moving leader.
+
+The core (planning, estimation, selection, control, dynamics, mission) is headless;
+`workbench.app` is a thin viser view over it.  Units are SI throughout (m, s, kg, rad, N),
+world frame ENU with z up.
+"""
+
+__version__ = "0.1.0"
+
+GRAVITY = 9.81
+"""Magnitude of gravitational acceleration, m/s² (acts along −z)."""

@@ -1,0 +1,227 @@
+"""The ``workbench`` command line.
+
+Every bad argument ends in one line on stderr naming the argument, the value and the
+allowed range, and exit status 2 — never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any, NoReturn, Sequence
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+
+
+class UsageError(WorkbenchError):
+    """A command-line argument is malformed or out of range."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors as one line (exit 2) instead of usage + message."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _vec3(text: str) -> np.ndarray:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three finite numbers), got {text!r}")
+    try:
+        v = np.array([float(p) for p in parts])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three finite numbers), got {text!r}") from None
+    if not np.all(np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z (three finite numbers), got {text!r}")
+    return v
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
+def _approach(text: str) -> str | np.ndarray:
+    if text in ("los", "behind"):
+        return text
+    try:
+        v = _vec3(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected 'los', 'behind' or a non-zero vector X,Y,Z, got {text!r}"
+        ) from None
+    if not np.any(v):
+        raise argparse.ArgumentTypeError(f"expected 'los', 'behind' or a non-zero vector X,Y,Z, got {text!r}")
+    return v
+
+
+# --- plan ---------------------------------------------------------------------------
+
+
+def plan_report(args: argparse.Namespace) -> dict[str, Any]:
+    """Solve one interception (corrected and paper-literal) for `workbench plan`."""
+    from workbench.planning import plan_interception
+    from workbench.planning.paper_literal import functional_value, paper_literal_plan, paper_literal_relative
+
+    plan = plan_interception(
+        args.follower, args.leader[None, :], args.leader_velocity[None, :],
+        w1=args.w1, w2=args.w2, r_s=args.rs, q=args.q, approach=args.approach,
+    )
+    p = plan.packed
+    assert p is not None
+    t_i, t_f = float(plan.t_i[0]), float(plan.t_f[0])
+    switch_point = plan.evaluate([t_i])[0, 0] if t_i > 0 else plan.evaluate([0.0])[0, 0]
+    dock_point = plan.evaluate([t_f])[0, 0]
+    report: dict[str, Any] = {
+        "status": plan.status_name(0),
+        "t_i": t_i,
+        "t_f": t_f,
+        "cost": float(plan.cost[0]),
+        "snap_l2": float(plan.snap_l2[0]),
+        "snap_l1": float(plan.snap_l1[0]),
+        "peak_speed": float(plan.peak_speed[0]),
+        "peak_accel": float(plan.peak_accel[0]),
+        "peak_tilt_deg": math.degrees(float(plan.peak_tilt[0])),
+        "peak_thrust_accel": float(plan.peak_thrust_accel[0]),
+        "feasible": bool(plan.feasible[0]),
+        "infeasible": plan.infeasibility_names(0),
+        "initial_rel_speed": float(plan.initial_rel_speed[0]),
+        "corner_speed_jump": float(plan.corner_speed_jump[0]),
+        "corner_jerk_jump": float(plan.corner_jerk_jump[0]),
+        "separation": float(plan.separation[0]),
+        "switch_point": switch_point.tolist(),
+        "dock_point": dock_point.tolist(),
+    }
+    lit = paper_literal_plan(
+        args.follower, args.leader[None, :], args.leader_velocity[None, :], w1=args.w1, w2=args.w2, r_s=args.rs
+    )
+    if lit.exists[0]:
+        cost = functional_value(
+            paper_literal_relative(lit, 0), t_i=float(lit.t_i[0]), t_f=float(lit.t_f[0]),
+            s=lit.s[0], w1=args.w1, w2=args.w2, q=1.0,
+        )
+        report["paper"] = {"t_i": float(lit.t_i[0]), "t_f": float(lit.t_f[0]), "cost": cost}
+    else:
+        report["paper"] = {"error": str(lit.reason[0]) or "no paper-literal solution"}
+    return report
+
+
+def _print_plan(report: dict[str, Any]) -> None:
+    rows = [
+        ("status", report["status"], ""),
+        ("t_i (phase switch)", f"{report['t_i']:.4f}", "s"),
+        ("t_f (docking)", f"{report['t_f']:.4f}", "s"),
+        ("cost J*", f"{report['cost']:.4f}", ""),
+        ("snap L2", f"{report['snap_l2']:.4f}", "m/s^3.5"),
+        ("peak speed", f"{report['peak_speed']:.3f}", "m/s"),
+        ("peak accel", f"{report['peak_accel']:.3f}", "m/s²"),
+        ("peak tilt", f"{report['peak_tilt_deg']:.2f}", "deg"),
+        ("feasible", "yes" if report["feasible"] else "no: " + ", ".join(report["infeasible"]), ""),
+        ("corner speed jump", f"{report['corner_speed_jump']:.3f}", "m/s"),
+    ]
+    paper = report["paper"]
+    if "error" in paper:
+        rows.append(("paper-literal", paper["error"], ""))
+    else:
+        rows.append(("paper-literal t_i / t_f", f"{paper['t_i']:.4f} / {paper['t_f']:.4f}", "s"))
+        rows.append(("paper-literal J", f"{paper['cost']:.4f}", f"(corrected is {report['cost']:.4f})"))
+    width = max(len(r[0]) for r in rows)
+    for name, value, unit in rows:
+        print(f"{name:<{width}}  {value} {unit}".rstrip())
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    report = plan_report(args)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        _print_plan(report)
+    return 0
+
+
+# --- derive, bench ------------------------------------------------------------------
+
+
+def _cmd_derive(args: argparse.Namespace) -> int:
+    from workbench.planning.symbolic import derivation_text
+
+    print(derivation_text())
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from workbench.bench import run_bench
+
+    return run_bench(only=args.only, as_json=args.json, quick=args.quick)
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        from workbench.app import serve
+    except ImportError:
+        print("workbench serve: the browser UI is not built yet (see the open UI issue); "
+              "try 'workbench plan --help'", file=sys.stderr)
+        return 1
+    return serve(preset=args.preset, host=args.host, port=args.port)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="workbench", description="Aerial Docking Workbench")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+
+    p = sub.add_parser("plan", help="solve one interception path from the command line")
+    p.add_argument("--follower", type=_vec3, required=True, metavar="X,Y,Z", help="follower position, m")
+    p.add_argument("--leader", type=_vec3, required=True, metavar="X,Y,Z", help="leader position, m")
+    p.add_argument("--leader-velocity", type=_vec3, required=True, metavar="VX,VY,VZ", help="m/s")
+    p.add_argument("--w1", type=_positive, default=1.5, help="phase-1 time weight (> 0)")
+    p.add_argument("--w2", type=_positive, default=1.8, help="phase-2 time weight (> 0)")
+    p.add_argument("--rs", type=_positive, default=1.5, help="safety radius R_s, m (> 0)")
+    p.add_argument("--q", type=_positive, default=1.0, help="phase-1 position weight (> 0)")
+    p.add_argument("--approach", type=_approach, default="los", help="los | behind | X,Y,Z")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_plan)
+
+    d = sub.add_parser("derive", help="print the symbolic derivation of the corrected planner")
+    d.set_defaults(func=_cmd_derive)
+
+    b = sub.add_parser("bench", help="measure the performance figures of SPEC §11")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--only", default=None, help="comma-separated sections (e.g. planner)")
+    b.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
+    b.set_defaults(func=_cmd_bench)
+
+    s = sub.add_parser("serve", help="serve the browser workbench")
+    s.add_argument("--preset", default=None)
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8080)
+    s.set_defaults(func=_cmd_serve)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except WorkbenchError as exc:
+        print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,235 @@
+"""Acceleration → attitude/thrust map ``g_kin`` and the inner attitude loop (SPEC §5).
+
+``g_kin`` runs at the control rate; the attitude PID, yaw-rate P and the optional
+first-order thrust lag run at the physics rate (default 500 Hz) against the held
+set-points.  All functions are numba kernels working on one vehicle.
+
+Controller state row (float64, length `N_CTRL`), persisted between calls:
+
+=============== ===== ==================================================
+constant        index meaning
+=============== ===== ==================================================
+C_T_CMD         0     commanded thrust held from the last control step, N
+C_ROLL_D        1     desired roll, rad
+C_PITCH_D       2     desired pitch, rad
+C_YAWRATE_D     3     desired yaw rate, rad/s (0: yaw held, paper §III-D)
+C_INT_ROLL      4     integral of roll error, rad·s
+C_INT_PITCH     5     integral of pitch error, rad·s
+C_FILT_ROLL     6     derivative-filter state (low-passed roll error), rad
+C_FILT_PITCH    7     derivative-filter state (low-passed pitch error), rad
+C_INIT          8     1.0 once the filter has been seeded with the first error
+C_T_ACT         9     thrust actually produced (motor lag state), N
+C_U             10:13 commanded acceleration u of the last control step, m/s²
+C_TILT_CMD      13    commanded tilt after clamping, rad
+=============== ===== ==================================================
+
+A zero row is a valid start: the PID seeds its derivative filter with the first error
+(no derivative kick) and the thrust lag starts from ``C_T_ACT`` (set it to the trim
+thrust, e.g. with `init_controller_state`, to avoid a start-up transient).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from workbench import GRAVITY
+from workbench.dynamics.rigid_body import euler_zyx, trim_attitude
+from workbench.dynamics.vehicle import (
+    P_ATT_KD,
+    P_ATT_KI,
+    P_ATT_KP,
+    P_ATT_N,
+    P_DRAG_COMP,
+    P_KDRAG,
+    P_MASS,
+    P_MOTOR_TAU,
+    P_TILT,
+    P_TMAX,
+    P_YAW_KP,
+    VehicleParams,
+)
+
+C_T_CMD = 0
+C_ROLL_D = 1
+C_PITCH_D = 2
+C_YAWRATE_D = 3
+C_INT_ROLL = 4
+C_INT_PITCH = 5
+C_FILT_ROLL = 6
+C_FILT_PITCH = 7
+C_INIT = 8
+C_T_ACT = 9
+C_U = 10
+C_TILT_CMD = 13
+N_CTRL = 14
+
+MIN_VERTICAL_THRUST_FRACTION = 0.05
+"""Floor of the commanded vertical thrust as a fraction of the weight: keeps ``T > 0`` and
+the thrust axis in the upper hemisphere when ``u_z < −g`` is asked for."""
+
+_G = GRAVITY
+
+
+@njit(cache=True)
+def g_kin(
+    ux: float,
+    uy: float,
+    uz: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    yaw: float,
+    par: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """Map a commanded acceleration to thrust and roll/pitch set-points.
+
+    ``f = m (u + g ẑ)`` (+ ``k_d |v| v`` when the vehicle compensates drag), then clamped:
+    vertical part at least `MIN_VERTICAL_THRUST_FRACTION`·m·g; tilt at most ``max_tilt`` by
+    shrinking the horizontal part; ``|f| ≤ thrust_max`` by shrinking the horizontal part
+    first (altitude has priority).  Desired body z = ``f/|f|``, roll/pitch from it at the
+    current yaw (ZYX Euler).
+
+    Args:
+        ux, uy, uz: Commanded acceleration, m/s² (world).
+        vx, vy, vz: Current velocity, m/s (used only for drag compensation).
+        yaw: Current yaw, rad.
+        par: Packed vehicle parameters.
+
+    Returns:
+        ``(thrust N, roll_d rad, pitch_d rad, commanded tilt rad)``.
+    """
+    m = par[P_MASS]
+    fx = m * ux
+    fy = m * uy
+    fz = m * (uz + _G)
+    if par[P_DRAG_COMP] != 0.0:
+        kd = par[P_KDRAG]
+        sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+        fx += kd * sp * vx
+        fy += kd * sp * vy
+        fz += kd * sp * vz
+    tmax = par[P_TMAX]
+    fz_min = MIN_VERTICAL_THRUST_FRACTION * m * _G
+    if fz_min > tmax:
+        fz_min = tmax
+    if not fz >= fz_min:  # also catches NaN so the vehicle never gets a NaN command
+        fz = fz_min
+    h = math.sqrt(fx * fx + fy * fy)
+    if not h == h:
+        fx = 0.0
+        fy = 0.0
+        h = 0.0
+    hmax = fz * math.tan(par[P_TILT])
+    if fz >= tmax:
+        fz = tmax
+        hmax = 0.0
+    else:
+        hcap = math.sqrt(tmax * tmax - fz * fz)
+        if hcap < hmax:
+            hmax = hcap
+    if h > hmax:
+        sc = hmax / h
+        fx *= sc
+        fy *= sc
+        h = hmax
+    thrust = math.sqrt(h * h + fz * fz)
+    bx = fx / thrust
+    by = fy / thrust
+    bz = fz / thrust
+    # express the desired axis in the yaw-aligned frame: Rz(-ψ) b = [sθcφ, -sφ, cθcφ]
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    bxh = c * bx + s * by
+    byh = -s * bx + c * by
+    roll_d = math.atan2(-byh, math.sqrt(bxh * bxh + bz * bz))
+    pitch_d = math.atan2(bxh, bz)
+    tilt = math.atan2(h, fz)
+    return thrust, roll_d, pitch_d, tilt
+
+
+@njit(cache=True)
+def attitude_pid(
+    ctrl: np.ndarray, s: np.ndarray, par: np.ndarray, dt: float
+) -> tuple[float, float, float]:
+    """One inner-loop step: roll/pitch PID and yaw-rate P → body torques.
+
+    Parallel PID per axis, ``τ = Kp e + Ki ∫e + Kd·N·s/(s+N) e`` (the Simulink PID block's
+    filtered derivative, discretised by backward Euler so any ``N·dt`` is stable), on the
+    Euler-angle errors against the held set-points; ``τ_z = K_yaw (ψ̇_d − r)``.
+
+    Args:
+        ctrl: Controller state row (`N_CTRL`,), updated in place.
+        s: Vehicle state row (13,).
+        par: Packed vehicle parameters.
+        dt: Physics step, s.
+
+    Returns:
+        Body torques ``(τx, τy, τz)``, N·m.
+    """
+    roll, pitch, _ = euler_zyx(s)
+    er = ctrl[C_ROLL_D] - roll
+    ep = ctrl[C_PITCH_D] - pitch
+    if ctrl[C_INIT] == 0.0:
+        # seed the derivative filter so the first step has no derivative kick
+        ctrl[C_FILT_ROLL] = er
+        ctrl[C_FILT_PITCH] = ep
+        ctrl[C_INIT] = 1.0
+    n = par[P_ATT_N]
+    ndt = n * dt
+    fr = (ctrl[C_FILT_ROLL] + ndt * er) / (1.0 + ndt)
+    fp = (ctrl[C_FILT_PITCH] + ndt * ep) / (1.0 + ndt)
+    ctrl[C_FILT_ROLL] = fr
+    ctrl[C_FILT_PITCH] = fp
+    ir = ctrl[C_INT_ROLL] + er * dt
+    ip = ctrl[C_INT_PITCH] + ep * dt
+    ctrl[C_INT_ROLL] = ir
+    ctrl[C_INT_PITCH] = ip
+    kp = par[P_ATT_KP]
+    ki = par[P_ATT_KI]
+    kd = par[P_ATT_KD]
+    tx = kp * er + ki * ir + kd * n * (er - fr)
+    ty = kp * ep + ki * ip + kd * n * (ep - fp)
+    tz = par[P_YAW_KP] * (ctrl[C_YAWRATE_D] - s[12])
+    return tx, ty, tz
+
+
+@njit(cache=True)
+def motor_thrust(ctrl: np.ndarray, par: np.ndarray, dt: float) -> float:
+    """Advance the first-order thrust lag one physics step and return the applied thrust, N.
+
+    Exact discretisation of ``τ Ṫ = T_cmd − T`` over ``dt``; with ``τ = 0`` the command
+    passes through.
+
+    Args:
+        ctrl: Controller state row, ``C_T_ACT`` updated in place.
+        par: Packed vehicle parameters.
+        dt: Physics step, s.
+    """
+    tau = par[P_MOTOR_TAU]
+    if tau > 0.0:
+        alpha = 1.0 - math.exp(-dt / tau)
+        ctrl[C_T_ACT] += alpha * (ctrl[C_T_CMD] - ctrl[C_T_ACT])
+    else:
+        ctrl[C_T_ACT] = ctrl[C_T_CMD]
+    return ctrl[C_T_ACT]
+
+
+def init_controller_state(params: VehicleParams, velocity: np.ndarray | None = None) -> np.ndarray:
+    """A controller state row in trim at constant ``velocity`` (default hover).
+
+    Args:
+        params: The vehicle.
+        velocity: World velocity, m/s, shape (3,).
+
+    Returns:
+        Row of shape (`N_CTRL`,) with thrust command and lag state at the trim thrust.
+    """
+    v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(3)
+    _, thrust = trim_attitude(params, v)
+    row = np.zeros(N_CTRL)
+    row[C_T_CMD] = thrust
+    row[C_T_ACT] = thrust
+    return row

@@ -1,0 +1,51 @@
+"""Typed errors shared by the whole workbench.
+
+Every error that comes from bad input names the field, the value it got and the
+allowed range, so the CLI and the UI can show it as one line.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class WorkbenchError(Exception):
+    """Base class of every error the workbench raises on purpose."""
+
+
+class ParameterError(WorkbenchError, ValueError):
+    """A parameter is outside its allowed range (or not a finite number).
+
+    Args:
+        name: The parameter's name as the user sees it (e.g. ``"w1"``, ``"planner.r_s"``).
+        value: The offending value.
+        allowed: Human-readable allowed range (e.g. ``"> 0 and finite"``).
+    """
+
+    def __init__(self, name: str, value: Any, allowed: str) -> None:
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{name} = {value!r} is not allowed: must be {allowed}")
+
+
+def require_positive_finite(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise `ParameterError` unless it is finite and > 0."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "a number > 0") from None
+    if not (v > 0.0) or v != v or v == float("inf"):
+        raise ParameterError(name, value, "a finite number > 0")
+    return v
+
+
+def require_finite(name: str, value: float) -> float:
+    """Return ``value`` as a float, or raise `ParameterError` unless it is finite."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "a finite number") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise ParameterError(name, value, "a finite number")
+    return v

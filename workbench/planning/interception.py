@@ -1,0 +1,553 @@
+"""Closed-form two-phase optimal interception paths (SPEC §2), vectorised over hypotheses.
+
+The follower docks onto a docking point ``D(t) = L0 + o + V t`` that moves with the
+leader.  In relative coordinates ``e = x - D`` the optimal path of
+
+    J = ∫_0^{t_i} (w1 + |ė|² + q|e − s|²) dt + ∫_{t_i}^{t_f} (w2 + |ė|²) dt
+
+with ``e(0) = e0``, ``e(t_i) = s = −R_s d̂``, ``e(t_f) = 0`` and free ``t_i, t_f`` is
+
+* phase 1: ``u = e − s = û √(w1/q) sinh(√q (t_i − t))``, ``sinh(√q t_i) = |u0| √(q/w1)``;
+* phase 2: a straight relative line from ``s`` to 0 at relative speed ``√w2``.
+
+No equation is solved: every quantity below is a closed form, written so that the
+limits (``|u0| → 0``, tiny or huge arguments) have no 0/0 and no cancellation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numpy as np
+from numba import njit
+
+from workbench import GRAVITY
+from workbench.errors import ParameterError, require_finite, require_positive_finite
+from workbench.planning.reference import PATH_SIZE
+
+# --- status and feasibility outcomes -------------------------------------------------
+STATUS_OK = 0
+STATUS_INSIDE = 1
+STATUS_INVALID = 2
+STATUS_NAMES = ("ok", "inside", "invalid")
+
+FEASIBLE = 0
+INFEASIBLE_SPEED = 1
+INFEASIBLE_ACCEL = 2
+INFEASIBLE_TILT = 4
+INFEASIBLE_THRUST = 8
+INFEASIBILITY_NAMES = {
+    INFEASIBLE_SPEED: "InfeasibleSpeed",
+    INFEASIBLE_ACCEL: "InfeasibleAccel",
+    INFEASIBLE_TILT: "InfeasibleTilt",
+    INFEASIBLE_THRUST: "InfeasibleThrustHigh",
+}
+
+_APPROACH_LOS, _APPROACH_BEHIND, _APPROACH_VECTOR = 0, 1, 2
+
+# summary columns written by the kernel
+(
+    _C_TI, _C_TF, _C_COST, _C_SNAP2, _C_SNAP1, _C_VMAX, _C_AMAX, _C_TILT, _C_THRUST,
+    _C_JUMP0, _C_JUMPI, _C_JERKI, _C_V0REL, _C_SEP,
+) = range(14)
+_NCOL = 14
+
+
+@dataclass(frozen=True)
+class FollowerLimits:
+    """Kinematic limits a planned path is checked against.
+
+    Args:
+        max_speed: Peak absolute speed, m/s.
+        max_accel: Peak planned acceleration magnitude, m/s².
+        max_tilt: Peak tilt ``atan2(|a_xy|, a_z + g)``, rad.
+        max_thrust_accel: Peak specific thrust ``|a + g ẑ|`` (thrust / mass), m/s².
+    """
+
+    max_speed: float = 10.0
+    max_accel: float = 15.0
+    max_tilt: float = math.radians(35.0)
+    max_thrust_accel: float = 2.0 * GRAVITY
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_accel", "max_tilt", "max_thrust_accel"):
+            require_positive_finite(f"limits.{name}", getattr(self, name))
+        if self.max_tilt >= math.pi / 2:
+            raise ParameterError("limits.max_tilt", self.max_tilt, "in (0, π/2) rad")
+
+    def as_array(self) -> np.ndarray:
+        return np.array(
+            [self.max_speed, self.max_accel, self.max_tilt, self.max_thrust_accel], dtype=np.float64
+        )
+
+
+@njit(cache=True, inline="always")
+def _half_sinh2_minus(a: float, sinh_a: float, cosh_a: float) -> float:
+    """``sinh(2a)/4 − a/2`` without cancellation for small ``a``."""
+    if a < 1e-2:
+        a2 = a * a
+        return a * a2 * (1.0 / 3.0 + a2 * (1.0 / 15.0 + a2 * (2.0 / 315.0)))
+    return 0.5 * (sinh_a * cosh_a - a)
+
+
+@njit(cache=True, error_model="numpy")
+def _plan_kernel(
+    follower: np.ndarray,
+    follower_vel: np.ndarray,
+    leaders: np.ndarray,
+    leader_vels: np.ndarray,
+    w1: float,
+    w2: float,
+    r_s: float,
+    q: float,
+    approach_mode: int,
+    approach_vec: np.ndarray,
+    offset: np.ndarray,
+    exact_inside: bool,
+    limits: np.ndarray,
+    t0: float,
+    summary: np.ndarray,
+    status: np.ndarray,
+    feas: np.ndarray,
+    packed: np.ndarray,
+    write_paths: bool,
+) -> None:
+    n = leaders.shape[0]
+    sqrt_q = math.sqrt(q)
+    sqrt_w1 = math.sqrt(w1)
+    sqrt_w2 = math.sqrt(w2)
+    c = math.sqrt(w1 / q)
+    vmax, amax, tiltmax, thrmax = limits[0], limits[1], limits[2], limits[3]
+    e0 = np.empty(3)
+    d = np.empty(3)
+    s = np.empty(3)
+    uh = np.empty(3)
+    p2 = np.empty(3)
+    v2 = np.empty(3)
+    for i in range(n):
+        ok_input = True
+        for k in range(3):
+            dk = leaders[i, k] + offset[k]
+            e0[k] = follower[k] - dk
+            if not (math.isfinite(leaders[i, k]) and math.isfinite(leader_vels[i, k])):
+                ok_input = False
+        sep = math.sqrt(e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2])
+        # approach direction d̂: the direction the follower moves relative to the leader
+        if approach_mode == _APPROACH_LOS:
+            if sep > 0.0:
+                for k in range(3):
+                    d[k] = -e0[k] / sep
+            else:
+                d[0] = 0.0
+                d[1] = 0.0
+                d[2] = 0.0
+        elif approach_mode == _APPROACH_BEHIND:
+            vn = math.sqrt(leader_vels[i, 0] ** 2 + leader_vels[i, 1] ** 2 + leader_vels[i, 2] ** 2)
+            if vn > 1e-9:
+                for k in range(3):
+                    d[k] = leader_vels[i, k] / vn
+            else:
+                ok_input = False  # "behind" is undefined for a hovering leader
+        else:
+            for k in range(3):
+                d[k] = approach_vec[k]
+        if not ok_input or not math.isfinite(sep):
+            status[i] = STATUS_INVALID
+            feas[i] = FEASIBLE
+            for col in range(_NCOL):
+                summary[i, col] = 0.0
+            if write_paths:
+                for col in range(PATH_SIZE):
+                    packed[i, col] = 0.0
+                packed[i, 0] = t0
+            continue
+        inside = sep <= r_s and not exact_inside
+        # a zero separation has no approach direction; it needs none (t_f = 0)
+        if approach_mode == _APPROACH_LOS and sep == 0.0:
+            inside = True
+        if inside:
+            t_i = 0.0
+            u0n = 0.0
+            t_f = sep / sqrt_w2
+            cost = 2.0 * sep * sqrt_w2
+            for k in range(3):
+                s[k] = e0[k]
+                uh[k] = 0.0
+                p2[k] = e0[k]
+                v2[k] = -e0[k] / sep * sqrt_w2 if sep > 0.0 else 0.0
+            status[i] = STATUS_INSIDE
+        else:
+            for k in range(3):
+                s[k] = -r_s * d[k]
+                p2[k] = s[k]
+                v2[k] = d[k] * sqrt_w2
+            u0n = 0.0
+            for k in range(3):
+                uk = e0[k] - s[k]
+                uh[k] = uk
+                u0n += uk * uk
+            u0n = math.sqrt(u0n)
+            if u0n > 0.0:
+                for k in range(3):
+                    uh[k] /= u0n
+            else:
+                for k in range(3):
+                    uh[k] = 0.0
+            sh_a = u0n * math.sqrt(q / w1)  # sinh(√q t_i)
+            a = math.asinh(sh_a)
+            t_i = a / sqrt_q
+            t_f = t_i + r_s / sqrt_w2
+            # √q|u0|² coth(a) = |u0| √(w1 + q|u0|²): no 0/0 at u0 = 0
+            cost = w1 * t_i + u0n * math.sqrt(w1 + q * u0n * u0n) + 2.0 * r_s * sqrt_w2
+            status[i] = STATUS_OK
+        # --- snap norms over the smooth parts (phase 2 has none) ---
+        a = sqrt_q * t_i
+        x2 = q * u0n * u0n / w1  # sinh²(a)
+        cosh_a = math.sqrt(1.0 + x2)
+        snap_sq = q * q * sqrt_q * w1 * _half_sinh2_minus(a, math.sqrt(x2), cosh_a)
+        snap_l2 = math.sqrt(snap_sq)
+        # q^{3/2}|u0| tanh(a/2) = q √w1 (cosh a − 1), written with no cancellation
+        snap_l1 = q * sqrt_w1 * x2 / (cosh_a + 1.0)
+        # --- feasibility, closed form ---
+        # phase-1 relative velocity is −û·ρ with ρ ∈ [√w1, √(w1+q|u0|²)]; |V − ûρ|² is
+        # convex in ρ, so the peak is at an end of that interval
+        vdotu = 0.0
+        vv = 0.0
+        vv2 = 0.0
+        for k in range(3):
+            vdotu += leader_vels[i, k] * uh[k]
+            vv += leader_vels[i, k] * leader_vels[i, k]
+            vk = leader_vels[i, k] + v2[k]
+            vv2 += vk * vk
+        rho0 = math.sqrt(w1 + q * u0n * u0n)
+        peak_speed = math.sqrt(vv2)
+        if t_i > 0.0:
+            sp0 = math.sqrt(max(vv - 2.0 * rho0 * vdotu + rho0 * rho0, 0.0))
+            spi = math.sqrt(max(vv - 2.0 * sqrt_w1 * vdotu + w1, 0.0))
+            peak_speed = max(peak_speed, sp0, spi)
+        # acceleration q·u is largest at t = 0, along û; the tilt and the specific thrust
+        # grow monotonically with its magnitude, so t = 0 is the worst instant too
+        peak_acc = q * u0n
+        a_xy = peak_acc * math.sqrt(uh[0] * uh[0] + uh[1] * uh[1])
+        a_z = peak_acc * uh[2] + GRAVITY
+        peak_tilt = math.atan2(a_xy, a_z)
+        peak_thr = math.sqrt(a_xy * a_xy + a_z * a_z)
+        flags = FEASIBLE
+        if peak_speed > vmax:
+            flags |= INFEASIBLE_SPEED
+        if peak_acc > amax:
+            flags |= INFEASIBLE_ACCEL
+        if peak_tilt > tiltmax:
+            flags |= INFEASIBLE_TILT
+        if peak_thr > thrmax:
+            flags |= INFEASIBLE_THRUST
+        # --- jumps the tracking controller has to absorb ---
+        j0 = 0.0
+        ji = 0.0
+        for k in range(3):
+            if t_i > 0.0:
+                vstart = leader_vels[i, k] - uh[k] * rho0
+                jk = v2[k] + uh[k] * sqrt_w1
+                ji += jk * jk
+            else:
+                vstart = leader_vels[i, k] + v2[k]
+            dv = vstart - follower_vel[k]
+            j0 += dv * dv
+        v0rel = rho0 if t_i > 0.0 else math.sqrt(v2[0] ** 2 + v2[1] ** 2 + v2[2] ** 2)
+        summary[i, _C_TI] = t_i
+        summary[i, _C_TF] = t_f
+        summary[i, _C_COST] = cost
+        summary[i, _C_SNAP2] = snap_l2
+        summary[i, _C_SNAP1] = snap_l1
+        summary[i, _C_VMAX] = peak_speed
+        summary[i, _C_AMAX] = peak_acc
+        summary[i, _C_TILT] = peak_tilt
+        summary[i, _C_THRUST] = peak_thr
+        summary[i, _C_JUMP0] = math.sqrt(j0)
+        summary[i, _C_JUMPI] = math.sqrt(ji)
+        summary[i, _C_JERKI] = q * sqrt_w1 if t_i > 0.0 else 0.0
+        summary[i, _C_V0REL] = v0rel
+        summary[i, _C_SEP] = sep
+        finite = True
+        for col in range(_NCOL):
+            if not math.isfinite(summary[i, col]):
+                finite = False
+        if not finite:
+            # overflow on absurd inputs: never hand out inf/NaN paths
+            status[i] = STATUS_INVALID
+            for col in range(_NCOL):
+                summary[i, col] = 0.0
+            feas[i] = FEASIBLE
+            if write_paths:
+                for col in range(PATH_SIZE):
+                    packed[i, col] = 0.0
+                packed[i, 0] = t0
+            continue
+        feas[i] = flags
+        if write_paths:
+            packed[i, 0] = t0
+            packed[i, 1] = t_i
+            packed[i, 2] = t_f
+            for k in range(3):
+                packed[i, 3 + k] = leaders[i, k] + offset[k]
+                packed[i, 6 + k] = leader_vels[i, k]
+                packed[i, 9 + k] = s[k]
+                packed[i, 12 + k] = uh[k]
+                packed[i, 17 + k] = p2[k]
+                packed[i, 20 + k] = v2[k]
+            packed[i, 15] = c
+            packed[i, 16] = sqrt_q
+
+
+def _as_vec3(name: str, value: object) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "a 3-vector of finite numbers (m)") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ParameterError(name, value, "a 3-vector of finite numbers")
+    return arr
+
+
+def _as_batch3(name: str, value: object) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "an array of shape (N, 3)") from None
+    if arr.ndim == 1 and arr.shape == (3,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ParameterError(name, f"array of shape {arr.shape}", "an array of shape (N, 3)")
+    return np.ascontiguousarray(arr)
+
+
+ApproachSpec = Literal["los", "behind"] | Sequence[float] | np.ndarray
+
+
+def _approach(approach: ApproachSpec) -> tuple[int, np.ndarray]:
+    if isinstance(approach, str):
+        if approach == "los":
+            return _APPROACH_LOS, np.zeros(3)
+        if approach == "behind":
+            return _APPROACH_BEHIND, np.zeros(3)
+        raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
+    vec = _as_vec3("approach", approach)
+    norm = float(np.linalg.norm(vec))
+    if norm == 0.0:
+        raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
+    return _APPROACH_VECTOR, vec / norm
+
+
+@dataclass(frozen=True, eq=False)
+class InterceptionPlan:
+    """Optimal two-phase paths for a batch of N leader hypotheses.
+
+    Times are relative to the plan's start ``t0`` (absolute, s).  Every array has the
+    batch axis first.
+
+    Attributes:
+        t_i: Phase switch time, s, shape (N,).
+        t_f: Docking time, s, (N,).
+        cost: Optimal cost J*, (N,).
+        snap_l2: ``√∫|snap|² dt`` over the smooth parts, m/s^3.5, (N,).
+        snap_l1: ``∫|snap| dt`` over the smooth parts, m/s³, (N,).
+        status: 0 ok, 1 inside the safety radius, 2 invalid, int8 (N,).
+        feasibility: Bit mask of ``INFEASIBLE_*`` outcomes, 0 when feasible, int8 (N,).
+        peak_speed: Peak absolute speed, m/s, (N,).
+        peak_accel: Peak acceleration, m/s², (N,).
+        peak_tilt: Peak tilt, rad, (N,).
+        peak_thrust_accel: Peak specific thrust ``|a + g ẑ|``, m/s², (N,).
+        start_speed_jump: ``|ẋ(0⁺) − v_follower|``, m/s, (N,).
+        corner_speed_jump: Relative velocity jump at ``t_i``, m/s, (N,).
+        corner_jerk_jump: Jerk jump at ``t_i``, m/s³, (N,).
+        initial_rel_speed: Relative speed at ``t = 0⁺``, m/s, (N,).
+        separation: ``|e0|``, m, (N,).
+        packed: The paths, (N, PATH_SIZE) (see `workbench.planning.reference`), or None.
+    """
+
+    t0: float
+    summary: np.ndarray = field(repr=False)
+    status: np.ndarray
+    feasibility: np.ndarray
+    packed: np.ndarray | None = field(repr=False)
+
+    def __len__(self) -> int:
+        return int(self.status.shape[0])
+
+    t_i = property(lambda self: self.summary[:, _C_TI])
+    t_f = property(lambda self: self.summary[:, _C_TF])
+    cost = property(lambda self: self.summary[:, _C_COST])
+    snap_l2 = property(lambda self: self.summary[:, _C_SNAP2])
+    snap_l1 = property(lambda self: self.summary[:, _C_SNAP1])
+    peak_speed = property(lambda self: self.summary[:, _C_VMAX])
+    peak_accel = property(lambda self: self.summary[:, _C_AMAX])
+    peak_tilt = property(lambda self: self.summary[:, _C_TILT])
+    peak_thrust_accel = property(lambda self: self.summary[:, _C_THRUST])
+    start_speed_jump = property(lambda self: self.summary[:, _C_JUMP0])
+    corner_speed_jump = property(lambda self: self.summary[:, _C_JUMPI])
+    corner_jerk_jump = property(lambda self: self.summary[:, _C_JERKI])
+    initial_rel_speed = property(lambda self: self.summary[:, _C_V0REL])
+    separation = property(lambda self: self.summary[:, _C_SEP])
+
+    @property
+    def valid(self) -> np.ndarray:
+        """True where a path exists (status ok or inside), (N,)."""
+        return self.status != STATUS_INVALID
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """True where the path is valid and breaks no follower limit, (N,)."""
+        return self.valid & (self.feasibility == FEASIBLE)
+
+    def status_name(self, i: int) -> str:
+        return STATUS_NAMES[int(self.status[i])]
+
+    def infeasibility_names(self, i: int) -> list[str]:
+        """The explicit outcomes (e.g. ``["InfeasibleTilt"]``) of hypothesis ``i``."""
+        flags = int(self.feasibility[i])
+        return [name for bit, name in INFEASIBILITY_NAMES.items() if flags & bit]
+
+    def _require_paths(self) -> np.ndarray:
+        if self.packed is None:
+            raise ValueError("this plan was made with paths=False; re-plan with paths=True")
+        return self.packed
+
+    def phase(self, t: np.ndarray | float) -> np.ndarray:
+        """Phase at relative times ``t`` (s): 1 approach, 2 final, 3 done; (N, M)."""
+        p = self._require_paths()
+        tt = np.atleast_1d(np.asarray(t, dtype=np.float64))[None, :]
+        t_i = p[:, 1:2]
+        t_f = p[:, 2:3]
+        return np.where(tt < t_i, 1, np.where(tt < t_f, 2, 3)).astype(np.int8)
+
+    def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+        """The ``order``-th time derivative of the absolute path at relative times ``t``.
+
+        Args:
+            t: Times since the plan's start, s, shape (M,) (clamped at 0).
+            order: 0 position (m), 1 velocity, 2 acceleration, 3 jerk, 4 snap.
+
+        Returns:
+            Array (N, M, 3) in SI units.  After ``t_f`` the path rides with the docking
+            point.
+        """
+        if order not in (0, 1, 2, 3, 4):
+            raise ParameterError("order", order, "0, 1, 2, 3 or 4")
+        p = self._require_paths()
+        tt = np.maximum(np.atleast_1d(np.asarray(t, dtype=np.float64)), 0.0)[None, :, None]
+        t_i = p[:, None, 1:2]
+        t_f = p[:, None, 2:3]
+        d0, v = p[:, None, 3:6], p[:, None, 6:9]
+        s, uh = p[:, None, 9:12], p[:, None, 12:15]
+        c, sq = p[:, None, 15:16], p[:, None, 16:17]
+        p2, v2 = p[:, None, 17:20], p[:, None, 20:23]
+        tau = sq * np.maximum(t_i - tt, 0.0)
+        in1 = tt < t_i
+        in2 = (tt >= t_i) & (tt < t_f)
+        # d^k/dt^k of ûc·sinh(√q(t_i − t)) = ûc(−√q)^k · (sinh if k even else cosh)
+        hyp = np.sinh(tau) if order % 2 == 0 else np.cosh(tau)
+        e1 = uh * c * (-sq) ** order * hyp
+        if order == 0:
+            e1 = e1 + s
+            e2 = p2 + v2 * (tt - t_i)
+            rel = np.where(in1, e1, np.where(in2, e2, 0.0))
+            return d0 + v * tt + rel
+        if order == 1:
+            rel = np.where(in1, e1, np.where(in2, v2, 0.0))
+            return v + rel
+        return np.where(in1, e1, 0.0) * np.ones_like(tt)
+
+    def take(self, index: np.ndarray | int) -> "InterceptionPlan":
+        """A plan holding only the hypotheses at ``index``."""
+        idx = np.atleast_1d(np.asarray(index))
+        return InterceptionPlan(
+            t0=self.t0,
+            summary=self.summary[idx],
+            status=self.status[idx],
+            feasibility=self.feasibility[idx],
+            packed=None if self.packed is None else self.packed[idx],
+        )
+
+
+def validate_weights(*, w1: float, w2: float, r_s: float, q: float) -> tuple[float, float, float, float]:
+    """Check the planner's scalar parameters; raise `ParameterError` naming the bad one."""
+    return (
+        require_positive_finite("w1", w1),
+        require_positive_finite("w2", w2),
+        require_positive_finite("R_s", r_s),
+        require_positive_finite("q", q),
+    )
+
+
+def plan_interception(
+    follower: Sequence[float] | np.ndarray,
+    leaders: np.ndarray,
+    leader_velocities: np.ndarray,
+    *,
+    w1: float,
+    w2: float,
+    r_s: float,
+    q: float = 1.0,
+    approach: ApproachSpec = "los",
+    docking_offset: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+    follower_velocity: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
+    inside: Literal["direct", "exact"] = "direct",
+    limits: FollowerLimits | None = None,
+    t0: float = 0.0,
+    paths: bool = True,
+) -> InterceptionPlan:
+    """Plan the optimal two-phase interception path to each of N leader hypotheses.
+
+    Args:
+        follower: Follower position now, m, (3,).
+        leaders: Leader position hypotheses now, m, (N, 3).
+        leader_velocities: Leader velocity hypotheses, m/s, (N, 3).
+        w1: Time weight of phase 1 (> 0); the relative speed at the switch is √w1, m/s.
+        w2: Time weight of phase 2 (> 0); the final relative speed is √w2, m/s.
+        r_s: Safety radius R_s, m (> 0).
+        q: Position weight of phase 1 (> 0), 1/s²; 1 is the paper's functional.
+        approach: ``"los"`` (from the follower towards each hypothesis), ``"behind"``
+            (along the leader's velocity) or an explicit direction vector.
+        docking_offset: Docking point relative to the leader, m, (3,).
+        follower_velocity: Follower velocity now, m/s (only for the start jump).
+        inside: Inside the safety radius, ``"direct"`` flies straight to the docking
+            point (status inside); ``"exact"`` backs off to the safety point first, the
+            exact optimum of the posed problem.
+        limits: Follower limits for the feasibility outcomes (defaults if None).
+        t0: Absolute time the plan starts, s.
+        paths: Also pack the paths (needed for `InterceptionPlan.evaluate`).
+
+    Raises:
+        ParameterError: A scalar parameter or the follower state is out of range.
+            Bad hypotheses (non-finite, or ``behind`` for a hovering leader) get status
+            invalid instead.
+    """
+    w1, w2, r_s, q = validate_weights(w1=w1, w2=w2, r_s=r_s, q=q)
+    f = _as_vec3("follower", follower)
+    fv = _as_vec3("follower_velocity", follower_velocity)
+    off = _as_vec3("docking_offset", docking_offset)
+    lp = _as_batch3("leaders", leaders)
+    lv = _as_batch3("leader_velocities", leader_velocities)
+    if lp.shape != lv.shape:
+        raise ParameterError(
+            "leader_velocities", f"array of shape {lv.shape}", f"shape {lp.shape} like leaders"
+        )
+    if inside not in ("direct", "exact"):
+        raise ParameterError("inside", inside, "'direct' or 'exact'")
+    mode, vec = _approach(approach)
+    lim = (limits or FollowerLimits()).as_array()
+    t0 = require_finite("t0", t0)
+    n = lp.shape[0]
+    summary = np.empty((n, _NCOL))
+    status = np.empty(n, dtype=np.int8)
+    feas = np.empty(n, dtype=np.int8)
+    packed = np.empty((n, PATH_SIZE)) if paths else np.empty((0, PATH_SIZE))
+    _plan_kernel(
+        f, fv, lp, lv, w1, w2, r_s, q, mode, vec, off, inside == "exact", lim, t0,
+        summary, status, feas, packed, paths,
+    )
+    return InterceptionPlan(
+        t0=t0, summary=summary, status=status, feasibility=feas, packed=packed if paths else None
+    )

@@ -1,0 +1,73 @@
+"""Deterministic, counter-free random streams usable inside numba kernels.
+
+Every run of a batched mission carries its own 64-bit splitmix64 state, so a run
+draws the same numbers whether it is simulated alone or inside a batch, on any
+number of threads.  numpy Generators cannot be used inside ``@njit`` code, and
+numba's global ``np.random`` state would couple runs that share a thread.
+
+State arrays are ``uint64`` with one entry per stream; the kernels take the array
+and an index so a batch of streams lives in one array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_S30 = np.uint64(30)
+_S27 = np.uint64(27)
+_S31 = np.uint64(31)
+_S11 = np.uint64(11)
+_INV53 = 1.0 / 9007199254740992.0  # 2**-53
+
+
+@njit(cache=True, inline="always")
+def next_u64(state: np.ndarray, i: int) -> np.uint64:
+    """Advance stream ``i`` of ``state`` and return 64 random bits (splitmix64)."""
+    z = state[i] + _GOLDEN
+    state[i] = z
+    z = (z ^ (z >> _S30)) * _MIX1
+    z = (z ^ (z >> _S27)) * _MIX2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def uniform(state: np.ndarray, i: int) -> float:
+    """A uniform float in [0, 1) from stream ``i``."""
+    return float(next_u64(state, i) >> _S11) * _INV53
+
+
+@njit(cache=True, inline="always")
+def normal(state: np.ndarray, i: int) -> float:
+    """A standard normal float from stream ``i`` (Box–Muller, one value per call)."""
+    u1 = 1.0 - uniform(state, i)  # in (0, 1]: log is finite
+    u2 = uniform(state, i)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+def stream_seed(seed: int, *keys: int) -> np.uint64:
+    """Derive an independent 64-bit stream state from a user seed and integer keys.
+
+    Args:
+        seed: The user's seed (any integer).
+        keys: Stream identifiers, e.g. ``(STREAM_SENSOR,)`` or ``(STREAM_FILTER, run)``.
+    """
+    mask = (1 << 64) - 1
+    h = (int(seed) * 0x9E3779B97F4A7C15 + 0x632BE59BD9B4E019) & mask
+    for k in keys:
+        h ^= (int(k) + 0x9E3779B97F4A7C15 + ((h << 6) & mask) + (h >> 2)) & mask
+        # one splitmix64 finalisation per key decorrelates neighbouring keys
+        h = (h ^ (h >> 30)) * 0xBF58476D1CE4E5B9 & mask
+        h = (h ^ (h >> 27)) * 0x94D049BB133111EB & mask
+        h ^= h >> 31
+    return np.uint64(h)
+
+
+# Stream identifiers: one per consumer of randomness in a mission.
+STREAM_SENSOR = 1
+STREAM_ESTIMATOR = 2
+STREAM_LEADER = 3
+STREAM_BASELINE = 4
