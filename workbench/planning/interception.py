@@ -270,7 +270,7 @@ def _plan_kernel(
         summary[i, _C_JERKI] = q * sqrt_w1 if t_i > 0.0 else 0.0
         summary[i, _C_V0REL] = v0rel
         summary[i, _C_SEP] = sep
-        finite = True
+        finite = math.isfinite(c) and math.isfinite(sqrt_q)
         for col in range(_NCOL):
             if not math.isfinite(summary[i, col]):
                 finite = False
@@ -334,10 +334,11 @@ def _approach(approach: ApproachSpec) -> tuple[int, np.ndarray]:
             return _APPROACH_BEHIND, np.zeros(3)
         raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
     vec = _as_vec3("approach", approach)
-    norm = float(np.linalg.norm(vec))
-    if norm == 0.0:
+    biggest = float(np.abs(vec).max())
+    if biggest == 0.0:
         raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
-    return _APPROACH_VECTOR, vec / norm
+    vec = vec / biggest  # pre-scaled so tiny or huge vectors normalise without under/overflow
+    return _APPROACH_VECTOR, vec / float(np.linalg.norm(vec))
 
 
 @dataclass(frozen=True, eq=False)
