@@ -89,3 +89,11 @@ def test_bench_planner_json_smoke() -> None:
 def test_bench_unknown_section() -> None:
     proc = run(["bench", "--only", "nosuch"])
     assert proc.returncode == 2 and "nosuch" in proc.stderr
+
+
+def test_derive_prints_the_derivation() -> None:
+    proc = run(["derive"])
+    assert proc.returncode == 0, proc.stderr
+    text = proc.stdout
+    for needle in ("Euler-Lagrange", "Hamiltonian", "transversality", "t_i"):
+        assert needle.lower() in text.lower()

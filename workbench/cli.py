@@ -10,11 +10,14 @@ import argparse
 import json
 import math
 import sys
-from typing import Any, NoReturn, Sequence
+from typing import TYPE_CHECKING, Any, NoReturn, Sequence
 
 import numpy as np
 
 from workbench.errors import WorkbenchError
+
+if TYPE_CHECKING:
+    from workbench.scenario import Scenario
 
 
 class UsageError(WorkbenchError):
@@ -165,6 +168,69 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return run_bench(only=args.only, as_json=args.json, quick=args.quick)
 
 
+def _progress_bar(label: str, enabled: bool):
+    """A one-line progress bar on stderr (only when asked and stderr is worth drawing on)."""
+    if not enabled:
+        return None
+    state = {"last": -1}
+
+    def show(fraction: float) -> None:
+        pct = int(fraction * 100)
+        if pct == state["last"]:
+            return
+        state["last"] = pct
+        bar = "#" * (pct // 4)
+        sys.stderr.write(f"\r{label} [{bar:<25}] {pct:3d}%")
+        if pct >= 100:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def load_scenario(preset: str, overrides: Sequence[str]) -> "Scenario":
+    from workbench.scenario import Scenario
+
+    return Scenario.load(preset).with_overrides(overrides)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return str(v)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from workbench.mission import run_missions
+
+    scenario = load_scenario(args.preset, args.set)
+    if args.seeds < 1:
+        raise UsageError("--seeds must be an integer ≥ 1")
+    seeds = np.arange(args.seeds, dtype=np.int64) + scenario.mission.seed
+    bar = _progress_bar(f"{args.seeds} missions", args.seeds > 1 and not args.quiet)
+    batch = run_missions(scenario, seeds, progress=bar)
+    result = batch.to_json()
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    cols = ["seed", "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed",
+            "peak_tilt_deg", "snap_xy_flown", "snap_xy_reference", "replans", "commit_time"]
+    rows = [[_fmt(m[c]) for c in cols] for m in result["missions"]]
+    widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(cols)]
+    print("  ".join(c.rjust(w) for c, w in zip(cols, widths)))
+    for r in rows:
+        print("  ".join(v.rjust(w) for v, w in zip(r, widths)))
+    summ = result["summary"]
+    print(f"success rate {summ['success_rate'] * 100:.0f}% of {summ['missions']}; "
+          f"median time to dock {_fmt(summ.get('time_to_dock_median'))} s, "
+          f"median contact speed {_fmt(summ.get('contact_speed_median'))} m/s")
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         from workbench.app import serve
@@ -190,6 +256,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--approach", type=_approach, default="los", help="los | behind | X,Y,Z")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_plan)
+
+    r = sub.add_parser("run", help="run missions headless and print their metrics")
+    r.add_argument("preset", help="a preset file or the name of a shipped preset")
+    r.add_argument("--seeds", type=int, default=1, help="number of seeded missions (seed, seed+1, ...)")
+    r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
+    r.add_argument("--json", action="store_true", help='print {"missions": [...], "summary": {...}}')
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
 
     d = sub.add_parser("derive", help="print the symbolic derivation of the corrected planner")
     d.set_defaults(func=_cmd_derive)

@@ -96,6 +96,7 @@ def _half_sinh2_minus(a: float, sinh_a: float, cosh_a: float) -> float:
 def _plan_kernel(
     follower: np.ndarray,
     follower_vel: np.ndarray,
+    follower_stride: int,
     leaders: np.ndarray,
     leader_vels: np.ndarray,
     w1: float,
@@ -104,6 +105,7 @@ def _plan_kernel(
     q: float,
     approach_mode: int,
     approach_vec: np.ndarray,
+    approach_stride: int,
     offset: np.ndarray,
     exact_inside: bool,
     limits: np.ndarray,
@@ -128,9 +130,10 @@ def _plan_kernel(
     v2 = np.empty(3)
     for i in range(n):
         ok_input = True
+        fi = i * follower_stride  # 0: one follower for all hypotheses; 1: one per hypothesis
         for k in range(3):
             dk = leaders[i, k] + offset[k]
-            e0[k] = follower[k] - dk
+            e0[k] = follower[fi, k] - dk
             if not (math.isfinite(leaders[i, k]) and math.isfinite(leader_vels[i, k])):
                 ok_input = False
         sep = math.sqrt(e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2])
@@ -151,8 +154,9 @@ def _plan_kernel(
             else:
                 ok_input = False  # "behind" is undefined for a hovering leader
         else:
+            ai = i * approach_stride
             for k in range(3):
-                d[k] = approach_vec[k]
+                d[k] = approach_vec[ai, k]
         if not ok_input or not math.isfinite(sep):
             status[i] = STATUS_INVALID
             feas[i] = FEASIBLE
@@ -253,7 +257,7 @@ def _plan_kernel(
                 ji += jk * jk
             else:
                 vstart = leader_vels[i, k] + v2[k]
-            dv = vstart - follower_vel[k]
+            dv = vstart - follower_vel[fi, k]
             j0 += dv * dv
         v0rel = rho0 if t_i > 0.0 else math.sqrt(v2[0] ** 2 + v2[1] ** 2 + v2[2] ** 2)
         summary[i, _C_TI] = t_i
@@ -311,6 +315,16 @@ def _as_vec3(name: str, value: object) -> np.ndarray:
     return arr
 
 
+def _follower_rows(name: str, value: object, n: int) -> np.ndarray:
+    """A follower state as (1, 3) for all hypotheses, or (N, 3), one per hypothesis."""
+    arr = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else None
+    if arr is not None and arr.ndim == 2 and arr.shape == (n, 3):
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(name, "array with non-finite entries", "finite numbers")
+        return np.ascontiguousarray(arr)
+    return _as_vec3(name, value)[None, :]
+
+
 def _as_batch3(name: str, value: object) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -326,19 +340,27 @@ def _as_batch3(name: str, value: object) -> np.ndarray:
 ApproachSpec = Literal["los", "behind"] | Sequence[float] | np.ndarray
 
 
-def _approach(approach: ApproachSpec) -> tuple[int, np.ndarray]:
+def _approach(approach: ApproachSpec, n: int) -> tuple[int, np.ndarray]:
+    """Approach mode and unit vector(s): (1, 3) shared, or (N, 3) one per hypothesis."""
     if isinstance(approach, str):
         if approach == "los":
-            return _APPROACH_LOS, np.zeros(3)
+            return _APPROACH_LOS, np.zeros((1, 3))
         if approach == "behind":
-            return _APPROACH_BEHIND, np.zeros(3)
+            return _APPROACH_BEHIND, np.zeros((1, 3))
         raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
+    arr = np.asarray(approach, dtype=np.float64)
+    if arr.ndim == 2 and arr.shape == (n, 3):
+        biggest = np.abs(arr).max(axis=1, keepdims=True)
+        if not np.all(np.isfinite(arr)) or np.any(biggest == 0.0):
+            raise ParameterError("approach", "array with a zero or non-finite row", "non-zero 3-vectors")
+        arr = arr / biggest
+        return _APPROACH_VECTOR, np.ascontiguousarray(arr / np.linalg.norm(arr, axis=1, keepdims=True))
     vec = _as_vec3("approach", approach)
     biggest = float(np.abs(vec).max())
     if biggest == 0.0:
         raise ParameterError("approach", approach, "'los', 'behind' or a non-zero 3-vector")
     vec = vec / biggest  # pre-scaled so tiny or huge vectors normalise without under/overflow
-    return _APPROACH_VECTOR, vec / float(np.linalg.norm(vec))
+    return _APPROACH_VECTOR, (vec / float(np.linalg.norm(vec)))[None, :]
 
 
 @dataclass(frozen=True, eq=False)
@@ -502,7 +524,8 @@ def plan_interception(
     """Plan the optimal two-phase interception path to each of N leader hypotheses.
 
     Args:
-        follower: Follower position now, m, (3,).
+        follower: Follower position now, m, (3,), or one per hypothesis, (N, 3) (batched
+            missions plan many runs' candidates in one call).
         leaders: Leader position hypotheses now, m, (N, 3).
         leader_velocities: Leader velocity hypotheses, m/s, (N, 3).
         w1: Time weight of phase 1 (> 0); the relative speed at the switch is √w1, m/s.
@@ -510,9 +533,11 @@ def plan_interception(
         r_s: Safety radius R_s, m (> 0).
         q: Position weight of phase 1 (> 0), 1/s²; 1 is the paper's functional.
         approach: ``"los"`` (from the follower towards each hypothesis), ``"behind"``
-            (along the leader's velocity) or an explicit direction vector.
+            (along the leader's velocity) or an explicit direction vector, (3,) or one
+            per hypothesis (N, 3).
         docking_offset: Docking point relative to the leader, m, (3,).
-        follower_velocity: Follower velocity now, m/s (only for the start jump).
+        follower_velocity: Follower velocity now, m/s, (3,) or (N, 3) (only for the start
+            jump).
         inside: Inside the safety radius, ``"direct"`` flies straight to the docking
             point (status inside); ``"exact"`` backs off to the safety point first, the
             exact optimum of the posed problem.
@@ -526,8 +551,6 @@ def plan_interception(
             invalid instead.
     """
     w1, w2, r_s, q = validate_weights(w1=w1, w2=w2, r_s=r_s, q=q)
-    f = _as_vec3("follower", follower)
-    fv = _as_vec3("follower_velocity", follower_velocity)
     off = _as_vec3("docking_offset", docking_offset)
     lp = _as_batch3("leaders", leaders)
     lv = _as_batch3("leader_velocities", leader_velocities)
@@ -535,9 +558,17 @@ def plan_interception(
         raise ParameterError(
             "leader_velocities", f"array of shape {lv.shape}", f"shape {lp.shape} like leaders"
         )
+    f = _follower_rows("follower", follower, lp.shape[0])
+    fv = _follower_rows("follower_velocity", follower_velocity, lp.shape[0])
+    if f.shape[0] != fv.shape[0]:
+        # one follower position but per-hypothesis velocities (or the reverse)
+        f = np.ascontiguousarray(np.broadcast_to(f, (lp.shape[0], 3)))
+        fv = np.ascontiguousarray(np.broadcast_to(fv, (lp.shape[0], 3)))
+    stride = 1 if f.shape[0] == lp.shape[0] and lp.shape[0] > 1 else 0
     if inside not in ("direct", "exact"):
         raise ParameterError("inside", inside, "'direct' or 'exact'")
-    mode, vec = _approach(approach)
+    mode, vec = _approach(approach, lp.shape[0])
+    a_stride = 1 if vec.shape[0] == lp.shape[0] and lp.shape[0] > 1 else 0
     lim = (limits or FollowerLimits()).as_array()
     t0 = require_finite("t0", t0)
     n = lp.shape[0]
@@ -546,7 +577,7 @@ def plan_interception(
     feas = np.empty(n, dtype=np.int8)
     packed = np.empty((n, PATH_SIZE)) if paths else np.empty((0, PATH_SIZE))
     _plan_kernel(
-        f, fv, lp, lv, w1, w2, r_s, q, mode, vec, off, inside == "exact", lim, t0,
+        f, fv, stride, lp, lv, w1, w2, r_s, q, mode, vec, a_stride, off, inside == "exact", lim, t0,
         summary, status, feas, packed, paths,
     )
     return InterceptionPlan(

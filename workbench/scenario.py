@@ -1,0 +1,371 @@
+"""Scenarios: one typed, validated description of a mission, stored as TOML (SPEC §9).
+
+Every field has a default, so an empty file is a valid scenario.  Unknown keys and
+out-of-range values raise `ScenarioError` naming the key, the value and the allowed
+range.  `Scenario.to_toml` writes a file that `Scenario.from_toml` reads back equal.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+from workbench.errors import ParameterError
+
+
+class ScenarioError(ParameterError):
+    """A scenario key is unknown or its value is out of range."""
+
+
+# --- field specifications -------------------------------------------------------------
+
+Validator = Callable[[str, Any], Any]
+
+
+def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
+         integer: bool = False) -> tuple[Validator, str]:
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '≥'} {lo:g}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '≤'} {hi:g}")
+    kind = "an integer" if integer else "a number"
+    allowed = f"{kind} {' and '.join(parts)}" if parts else f"a finite {kind[2:] if integer else 'number'}"
+
+    def check(key: str, value: Any) -> Any:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(key, value, allowed)
+        if integer and (not float(value).is_integer()):
+            raise ScenarioError(key, value, allowed)
+        v = int(value) if integer else float(value)
+        if not math.isfinite(v):
+            raise ScenarioError(key, value, allowed)
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise ScenarioError(key, value, allowed)
+        if hi is not None and (v > hi or (hi_open and v == hi)):
+            raise ScenarioError(key, value, allowed)
+        return v
+
+    return check, allowed
+
+
+def _vec(*, nonzero: bool = False, bound: float = 1e5) -> tuple[Validator, str]:
+    allowed = f"a list of 3 finite numbers with |value| ≤ {bound:g}" + (", not all zero" if nonzero else "")
+
+    def check(key: str, value: Any) -> Any:
+        if not isinstance(value, (list, tuple)) or len(value) != 3:
+            raise ScenarioError(key, value, allowed)
+        out = []
+        for x in value:
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or abs(x) > bound:
+                raise ScenarioError(key, value, allowed)
+            out.append(float(x))
+        if nonzero and not any(out):
+            raise ScenarioError(key, value, allowed)
+        return tuple(out)
+
+    return check, allowed
+
+
+def _choice(*options: str) -> tuple[Validator, str]:
+    allowed = "one of " + ", ".join(repr(o) for o in options)
+
+    def check(key: str, value: Any) -> Any:
+        if value not in options:
+            raise ScenarioError(key, value, allowed)
+        return value
+
+    return check, allowed
+
+
+def _bool() -> tuple[Validator, str]:
+    def check(key: str, value: Any) -> Any:
+        if not isinstance(value, bool):
+            raise ScenarioError(key, value, "true or false")
+        return value
+
+    return check, "true or false"
+
+
+def _approach() -> tuple[Validator, str]:
+    vec_check, _ = _vec(nonzero=True)
+    allowed = "'los', 'behind' or a non-zero list of 3 numbers"
+
+    def check(key: str, value: Any) -> Any:
+        if value in ("los", "behind"):
+            return value
+        try:
+            return vec_check(key, value)
+        except ScenarioError:
+            raise ScenarioError(key, value, allowed) from None
+
+    return check, allowed
+
+
+def _spec(default: Any, validator: tuple[Validator, str], doc: str) -> Any:
+    return field(default=default, metadata={"check": validator[0], "allowed": validator[1], "doc": doc})
+
+
+# --- sections ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LeaderSpec:
+    """The leader multirotor: a straight line at constant velocity."""
+
+    start: tuple[float, float, float] = _spec((0.0, 0.0, 10.0), _vec(), "start position, m")
+    velocity: tuple[float, float, float] = _spec((4.0, 0.0, 0.0), _vec(bound=50), "velocity, m/s")
+    model: str = _spec("kinematic", _choice("kinematic", "simulated"), "flown kinematically or by the 6-DOF model")
+    mass: float = _spec(0.85, _num(0.05, 100, lo_open=False), "mass, kg")
+    k_d: float = _spec(0.1, _num(0.0, 10), "body drag coefficient, N/(m/s)²")
+
+
+@dataclass(frozen=True)
+class FollowerSpec:
+    """The follower multirotor (defaults: the paper's vehicle in Freyja, SPEC §6)."""
+
+    start: tuple[float, float, float] = _spec((-2.0, -6.0, 9.0), _vec(), "start position, m")
+    velocity: tuple[float, float, float] = _spec((0.0, 0.0, 0.0), _vec(bound=50), "start velocity, m/s")
+    mass: float = _spec(0.85, _num(0.05, 100), "mass, kg")
+    inertia: float = _spec(0.0136, _num(1e-5, 100, lo_open=True), "moment of inertia per axis, kg·m²")
+    k_d: float = _spec(0.1, _num(0.0, 10), "body drag coefficient, N/(m/s)²")
+    max_speed: float = _spec(10.0, _num(0.1, 100), "speed limit, m/s")
+    max_tilt_deg: float = _spec(35.0, _num(1.0, 80.0), "tilt limit, degrees")
+    thrust_to_weight: float = _spec(2.0, _num(1.05, 10.0), "maximum thrust / (m g)")
+    motor_tau: float = _spec(0.0, _num(0.0, 1.0), "first-order motor lag time constant, s (0: none)")
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """The two-phase planner and the selection cost (SPEC §2, §4)."""
+
+    w1: float = _spec(1.5, _num(0.0, 1e4, lo_open=True), "phase-1 time weight (relative speed² at the switch)")
+    w2: float = _spec(1.8, _num(0.0, 1e4, lo_open=True), "phase-2 time weight (final relative speed²)")
+    r_s: float = _spec(1.5, _num(0.0, 100.0, lo_open=True), "safety radius R_s, m")
+    q: float = _spec(1.0, _num(0.0, 100.0, lo_open=True), "phase-1 position weight, 1/s²")
+    c: float = _spec(1.0, _num(0.0, 1e4), "selection cost weight of t_f")
+    approach: Any = _spec("los", _approach(), "approach direction: 'los', 'behind' or a vector")
+    docking_offset: tuple[float, float, float] = _spec((0.0, 0.0, 0.0), _vec(bound=10), "docking point − leader, m")
+    inside: str = _spec("direct", _choice("direct", "exact"), "plan inside R_s: straight in, or the exact optimum")
+    drop_infeasible: bool = _spec(True, _bool(), "drop candidates that break a follower limit (unless all do)")
+    jump_weight: float = _spec(0.0, _num(0.0, 1e4), "selection penalty per m/s of velocity jump at re-plan")
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """Leader hypotheses (SPEC §3)."""
+
+    kind: str = _spec("filter", _choice("filter", "paper"), "particle filter, or the paper's evaluation model")
+    particles: int = _spec(2000, _num(10, 200000, integer=True), "number of particles N")
+    noise: float = _spec(0.5, _num(0.0, 50.0), "observation noise σ of leader position, m")
+    noise_velocity: float = _spec(0.3, _num(0.0, 20.0), "observation noise σ of leader velocity, m/s")
+    sensor_rate: float = _spec(10.0, _num(0.1, 1000.0), "observation rate, Hz")
+    n_l_max: int = _spec(50, _num(1, 5000, integer=True), "cap on the number of hypotheses planned to")
+    n_min: int = _spec(5, _num(1, 5000, integer=True), "commit when n_L falls to this (Algorithm 1)")
+    d_thresh: float = _spec(2.0, _num(0.0, 1e3), "commit when closer than this to L*, m")
+    weight_share: float = _spec(0.9, _num(0.0, 1.0, lo_open=True), "share of weight the top-n_L set holds")
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """Strategy, rates and endings (SPEC §4, §7)."""
+
+    strategy: str = _spec("greedy", _choice("greedy", "naive", "no-replan"), "path selection strategy")
+    replan_period: float = _spec(1.0, _num(0.02, 60.0), "re-planning period, s")
+    commit_replan: bool = _spec(True, _bool(), "after commit, re-plan to the current L* each period")
+    physics_rate: float = _spec(500.0, _num(50.0, 20000.0), "physics (and attitude loop) rate, Hz")
+    control_rate: float = _spec(50.0, _num(1.0, 2000.0), "outer-loop (LQR) rate, Hz")
+    time_limit: float = _spec(60.0, _num(0.1, 3600.0), "mission time limit, s")
+    r_dock: float = _spec(0.15, _num(0.001, 10.0), "docking radius, m")
+    seed: int = _spec(0, _num(0, 2**63 - 1, integer=True), "random seed")
+
+
+_SECTIONS: dict[str, type] = {
+    "leader": LeaderSpec,
+    "follower": FollowerSpec,
+    "planner": PlannerSpec,
+    "estimator": EstimatorSpec,
+    "mission": MissionSpec,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete mission description; every field has a default."""
+
+    leader: LeaderSpec = field(default_factory=LeaderSpec)
+    follower: FollowerSpec = field(default_factory=FollowerSpec)
+    planner: PlannerSpec = field(default_factory=PlannerSpec)
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
+    mission: MissionSpec = field(default_factory=MissionSpec)
+    name: str = ""
+    description: str = ""
+
+    # --- construction -------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, base: "Scenario | None" = None) -> "Scenario":
+        """Build a scenario from nested dicts (as TOML gives), on top of ``base``."""
+        base = base or cls()
+        if not isinstance(data, Mapping):
+            raise ScenarioError("scenario", data, "a table of sections")
+        updates: dict[str, Any] = {}
+        for key, value in data.items():
+            if key in ("name", "description"):
+                if not isinstance(value, str):
+                    raise ScenarioError(key, value, "a string")
+                updates[key] = value
+                continue
+            if key not in _SECTIONS:
+                raise ScenarioError(key, value, "a known section: " + ", ".join(list(_SECTIONS) + ["name", "description"]))
+            if not isinstance(value, Mapping):
+                raise ScenarioError(key, value, f"a table of {key} settings")
+            updates[key] = _build_section(key, _SECTIONS[key], value, getattr(base, key))
+        scenario = replace(base, **updates)
+        scenario.check_consistency()
+        return scenario
+
+    @classmethod
+    def from_toml(cls, text: str, *, source: str = "preset") -> "Scenario":
+        """Parse TOML text; a syntax error is reported as a `ScenarioError`."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(source, "(file)", f"valid TOML ({exc})") from None
+        return cls.from_dict(data)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Scenario":
+        """Read a preset file (a name like ``default`` looks in the shipped presets)."""
+        p = resolve_preset(path)
+        return cls.from_toml(p.read_text(encoding="utf-8"), source=str(p))
+
+    def with_overrides(self, assignments: Iterable[str]) -> "Scenario":
+        """Apply ``section.key=value`` overrides (values in TOML syntax, bare words as strings)."""
+        data: dict[str, dict[str, Any]] = {}
+        for item in assignments:
+            if "=" not in item:
+                raise ScenarioError("--set", item, "section.key=value")
+            path, raw = item.split("=", 1)
+            if path.count(".") != 1:
+                raise ScenarioError("--set", item, "section.key=value, e.g. planner.w1=2")
+            section, key = path.strip().split(".")
+            data.setdefault(section, {})[key] = parse_value(raw.strip())
+        return self.from_dict(data, base=self)
+
+    def set(self, section: str, key: str, value: Any) -> "Scenario":
+        """A copy with one field changed (validated)."""
+        return self.from_dict({section: {key: value}}, base=self)
+
+    def check_consistency(self) -> None:
+        """Cross-field checks that a single field's range cannot express."""
+        m = self.mission
+        if m.control_rate > m.physics_rate:
+            raise ScenarioError("mission.control_rate", m.control_rate, f"≤ mission.physics_rate = {m.physics_rate:g}")
+        ratio = m.physics_rate / m.control_rate
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ScenarioError(
+                "mission.control_rate", m.control_rate, f"a divisor of mission.physics_rate = {m.physics_rate:g}"
+            )
+        steps = m.replan_period * m.physics_rate
+        if abs(steps - round(steps)) > 1e-6:
+            raise ScenarioError(
+                "mission.replan_period", m.replan_period, f"a multiple of the physics step 1/{m.physics_rate:g} s"
+            )
+        if self.estimator.sensor_rate > m.physics_rate:
+            raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate, f"≤ mission.physics_rate = {m.physics_rate:g}")
+        if self.estimator.n_l_max > self.estimator.particles:
+            raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max, f"≤ estimator.particles = {self.estimator.particles}")
+
+    # --- output -------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if self.name:
+            out["name"] = self.name
+        if self.description:
+            out["description"] = self.description
+        for section in _SECTIONS:
+            obj = getattr(self, section)
+            out[section] = {f.name: _plain(getattr(obj, f.name)) for f in fields(obj)}
+        return out
+
+    def to_toml(self) -> str:
+        """TOML text that `from_toml` reads back to an equal scenario."""
+        lines: list[str] = []
+        data = self.to_dict()
+        for key in ("name", "description"):
+            if key in data:
+                lines.append(f"{key} = {_toml_value(data[key])}")
+        for section in _SECTIONS:
+            lines.append("")
+            lines.append(f"[{section}]")
+            for key, value in data[section].items():
+                lines.append(f"{key} = {_toml_value(value)}")
+        return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _build_section(name: str, cls: type, values: Mapping[str, Any], base: Any) -> Any:
+    known = {f.name: f for f in fields(cls)}
+    updates = {}
+    for key, value in values.items():
+        full = f"{name}.{key}"
+        if key not in known:
+            raise ScenarioError(full, value, f"a known key of [{name}]: " + ", ".join(known))
+        updates[key] = known[key].metadata["check"](full, value)
+    return replace(base, **updates)
+
+
+def field_docs() -> dict[str, dict[str, tuple[Any, str, str]]]:
+    """``{section: {key: (default, allowed, doc)}}`` for help texts and the UI."""
+    out: dict[str, dict[str, tuple[Any, str, str]]] = {}
+    for section, cls in _SECTIONS.items():
+        out[section] = {f.name: (f.default, f.metadata["allowed"], f.metadata["doc"]) for f in fields(cls)}
+    return out
+
+
+def parse_value(raw: str) -> Any:
+    """A command-line value in TOML syntax; anything TOML cannot read is a string."""
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        return raw
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
+
+
+def resolve_preset(path: str | Path) -> Path:
+    """A preset path, or the name of a shipped preset (``paper_fig5_ideal``)."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    for candidate in (PRESET_DIR / p, PRESET_DIR / f"{p}.toml"):
+        if candidate.is_file():
+            return candidate
+    names = ", ".join(sorted(x.stem for x in PRESET_DIR.glob("*.toml"))) or "(none)"
+    raise ScenarioError("preset", str(path), f"an existing TOML file or a shipped preset: {names}")
+
+
+def list_presets() -> list[Path]:
+    """The shipped preset files, sorted by name."""
+    return sorted(PRESET_DIR.glob("*.toml"))
