@@ -53,6 +53,14 @@ def test_closed_form_equals_general_root_solve() -> None:
     assert converged >= 0.7 * len(cases)
 
 
+def test_root_solve_with_continuation_reaches_every_case() -> None:
+    for w1, w2, rs, sep in valid_cases(60, 3):
+        ok, x = paper_literal_root_solve(-sep, w1=w1, w2=w2, r_s=rs, continuation=True)
+        assert ok
+        _, ti, tf, c, _ = paper_literal_closed_form(sep - rs, w1=w1, w2=w2, r_s=rs)
+        np.testing.assert_allclose(x[4:], [ti[0], tf[0]], rtol=1e-8)
+
+
 def test_no_solution_outside_the_region() -> None:
     ok, ti, tf, _, reason = paper_literal_closed_form([5.0], w1=1.5, w2=1.0, r_s=1.5)
     assert not ok[0] and "2·w2" in reason[0] and ti[0] == 0 and tf[0] == 0

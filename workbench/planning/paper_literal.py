@@ -105,33 +105,54 @@ def paper_literal_residuals(x: np.ndarray, *, xi0: float, w1: float, w2: float, 
     )
 
 
+def _root_from(x0: np.ndarray, xi0: float, w1: float, w2: float, r_s: float) -> tuple[bool, np.ndarray]:
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            sol = root(
+                lambda x: paper_literal_residuals(x, xi0=xi0, w1=w1, w2=w2, r_s=r_s),
+                x0, method="hybr", options={"xtol": 1e-13},
+            )
+        except OverflowError:
+            return False, np.full(6, np.nan)
+    x = sol.x
+    if not np.all(np.isfinite(x)):
+        return False, x
+    res = paper_literal_residuals(x, xi0=xi0, w1=w1, w2=w2, r_s=r_s)
+    ok = bool(sol.success and np.all(np.abs(res) < 1e-10) and 0.0 <= x[4] <= x[5])
+    return ok, x
+
+
 def paper_literal_root_solve(
-    xi0: float, *, w1: float, w2: float, r_s: float, x0: Sequence[float] = PAPER_ROOT_GUESS
+    xi0: float,
+    *,
+    w1: float,
+    w2: float,
+    r_s: float,
+    x0: Sequence[float] = PAPER_ROOT_GUESS,
+    continuation: bool = False,
 ) -> tuple[bool, np.ndarray]:
     """General root solve (scipy ``root``, hybr) of eqs 9–14: the closed form's cross-check.
+
+    From SPEC's guess hybr stalls on some large separations (|u0| ≳ 13 m); with
+    ``continuation`` it then walks the start out from 1 m past the safety point,
+    reusing each root as the next guess, which still uses no closed form.
 
     Returns:
         ``(converged, x)`` with ``x = (C1, C2, C3, C4, t_i, t_f)``; converged also
         requires ``0 ≤ t_i ≤ t_f`` and residuals below 1e-10.
     """
-    with np.errstate(over="ignore", invalid="ignore"):
-        try:
-            sol = root(
-                lambda x: paper_literal_residuals(x, xi0=xi0, w1=w1, w2=w2, r_s=r_s),
-                np.asarray(x0, dtype=np.float64),
-                method="hybr",
-                options={"xtol": 1e-13},
-            )
-        except OverflowError:
-            return False, np.full(6, np.nan)
-    x = sol.x
-    res = paper_literal_residuals(x, xi0=xi0, w1=w1, w2=w2, r_s=r_s) if np.all(np.isfinite(x)) else None
-    ok = bool(
-        sol.success
-        and res is not None
-        and np.all(np.abs(res) < 1e-10)
-        and 0.0 <= x[4] <= x[5]
-    )
+    guess = np.asarray(x0, dtype=np.float64)
+    ok, x = _root_from(guess, xi0, w1, w2, r_s)
+    if ok or not continuation:
+        return ok, x
+    start = -(r_s + 1.0)
+    ok, x = _root_from(guess, start, w1, w2, r_s)
+    if not ok:
+        return False, x
+    for xi in np.linspace(start, xi0, 25)[1:]:
+        ok, x = _root_from(x, float(xi), w1, w2, r_s)
+        if not ok:
+            return False, x
     return ok, x
 
 
