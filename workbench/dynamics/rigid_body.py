@@ -68,13 +68,9 @@ def euler_zyx(s: np.ndarray) -> tuple[float, float, float]:
 
 @njit(cache=True, inline="always")
 def tilt_angle(s: np.ndarray) -> float:
-    """Angle between the body z axis and world z, rad."""
-    bz = 1.0 - 2.0 * (s[7] * s[7] + s[8] * s[8])
-    if bz > 1.0:
-        bz = 1.0
-    elif bz < -1.0:
-        bz = -1.0
-    return math.acos(bz)
+    """Angle between the body z axis and world z, rad (atan2 form: accurate near 0)."""
+    bx, by, bz = body_z(s)
+    return math.atan2(math.sqrt(bx * bx + by * by), bz)
 
 
 @njit(cache=True, inline="always")
@@ -141,6 +137,49 @@ def derivative(
     out[12] = (tz - (jy - jx) * p * q) / jz
 
 
+@njit(cache=True, inline="always")
+def _rates(
+    vx: float,
+    vy: float,
+    vz: float,
+    qw: float,
+    qx: float,
+    qy: float,
+    qz: float,
+    wp: float,
+    wq: float,
+    wr: float,
+    tm: float,
+    dm: float,
+    ax_t: float,
+    ay_t: float,
+    az_t: float,
+    cx: float,
+    cy: float,
+    cz: float,
+) -> tuple[float, float, float, float, float, float, float, float, float, float]:
+    """Derivatives of (v, q, ω) in scalars (no arrays, so LLVM keeps RK4 in registers).
+
+    ``tm = T/m``, ``dm = k_d/m``, ``a*_t = τ/J``, ``c* = (J_other − J_other')/J`` as in `derivative`.
+    """
+    bx = 2.0 * (qx * qz + qw * qy)
+    by = 2.0 * (qy * qz - qw * qx)
+    bz = 1.0 - 2.0 * (qx * qx + qy * qy)
+    dsp = dm * math.sqrt(vx * vx + vy * vy + vz * vz)
+    return (
+        tm * bx - dsp * vx,
+        tm * by - dsp * vy,
+        tm * bz - dsp * vz - _G,
+        -0.5 * (qx * wp + qy * wq + qz * wr),
+        0.5 * (qw * wp + qy * wr - qz * wq),
+        0.5 * (qw * wq + qz * wp - qx * wr),
+        0.5 * (qw * wr + qx * wq - qy * wp),
+        ax_t - cx * wq * wr,
+        ay_t - cy * wr * wp,
+        az_t - cz * wp * wq,
+    )
+
+
 @njit(cache=True)
 def rk4_step(
     s: np.ndarray,
@@ -150,9 +189,10 @@ def rk4_step(
     tz: float,
     par: np.ndarray,
     dt: float,
-    work: np.ndarray,
 ) -> None:
     """Advance state row ``s`` in place by one RK4 step of ``dt`` s, inputs held.
+
+    Same equations as `derivative`, written on scalars for speed (a step allocates nothing).
 
     Args:
         s: State row (13,), overwritten.
@@ -160,14 +200,83 @@ def rk4_step(
         tx, ty, tz: Body torques, N·m.
         par: Packed vehicle parameters.
         dt: Step, s.
-        work: Scratch, shape (5, 13) — passed in so a kernel never allocates per step.
     """
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    tmp = work[4]
+    m = par[P_MASS]
+    jx, jy, jz = par[P_JX], par[P_JY], par[P_JZ]
+    tm = thrust / m
+    dm = par[P_KDRAG] / m
+    axt, ayt, azt = tx / jx, ty / jy, tz / jz
+    cx, cy, cz = (jz - jy) / jx, (jx - jz) / jy, (jy - jx) / jz
+    vx, vy, vz = s[3], s[4], s[5]
+    qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+    wp, wq, wr = s[10], s[11], s[12]
+    h = 0.5 * dt
+
+    a1x, a1y, a1z, q1w, q1x, q1y, q1z, w1p, w1q, w1r = _rates(
+        vx, vy, vz, qw, qx, qy, qz, wp, wq, wr, tm, dm, axt, ayt, azt, cx, cy, cz
+    )
+    v2x, v2y, v2z = vx + h * a1x, vy + h * a1y, vz + h * a1z
+    a2x, a2y, a2z, q2w, q2x, q2y, q2z, w2p, w2q, w2r = _rates(
+        v2x, v2y, v2z,
+        qw + h * q1w, qx + h * q1x, qy + h * q1y, qz + h * q1z,
+        wp + h * w1p, wq + h * w1q, wr + h * w1r,
+        tm, dm, axt, ayt, azt, cx, cy, cz,
+    )  # fmt: skip
+    v3x, v3y, v3z = vx + h * a2x, vy + h * a2y, vz + h * a2z
+    a3x, a3y, a3z, q3w, q3x, q3y, q3z, w3p, w3q, w3r = _rates(
+        v3x, v3y, v3z,
+        qw + h * q2w, qx + h * q2x, qy + h * q2y, qz + h * q2z,
+        wp + h * w2p, wq + h * w2q, wr + h * w2r,
+        tm, dm, axt, ayt, azt, cx, cy, cz,
+    )  # fmt: skip
+    v4x, v4y, v4z = vx + dt * a3x, vy + dt * a3y, vz + dt * a3z
+    a4x, a4y, a4z, q4w, q4x, q4y, q4z, w4p, w4q, w4r = _rates(
+        v4x, v4y, v4z,
+        qw + dt * q3w, qx + dt * q3x, qy + dt * q3y, qz + dt * q3z,
+        wp + dt * w3p, wq + dt * w3q, wr + dt * w3r,
+        tm, dm, axt, ayt, azt, cx, cy, cz,
+    )  # fmt: skip
+    c = dt / 6.0
+    # position derivative is the velocity at each stage
+    s[0] += c * (vx + 2.0 * (v2x + v3x) + v4x)
+    s[1] += c * (vy + 2.0 * (v2y + v3y) + v4y)
+    s[2] += c * (vz + 2.0 * (v2z + v3z) + v4z)
+    s[3] = vx + c * (a1x + 2.0 * (a2x + a3x) + a4x)
+    s[4] = vy + c * (a1y + 2.0 * (a2y + a3y) + a4y)
+    s[5] = vz + c * (a1z + 2.0 * (a2z + a3z) + a4z)
+    nw = qw + c * (q1w + 2.0 * (q2w + q3w) + q4w)
+    nx = qx + c * (q1x + 2.0 * (q2x + q3x) + q4x)
+    ny = qy + c * (q1y + 2.0 * (q2y + q3y) + q4y)
+    nz = qz + c * (q1z + 2.0 * (q2z + q3z) + q4z)
+    s[10] = wp + c * (w1p + 2.0 * (w2p + w3p) + w4p)
+    s[11] = wq + c * (w1q + 2.0 * (w2q + w3q) + w4q)
+    s[12] = wr + c * (w1r + 2.0 * (w2r + w3r) + w4r)
+    # renormalise: RK4 drifts off the unit sphere by O(dt^5) per step
+    qn = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+    inv = 1.0 / qn if qn > 0.0 else 1.0
+    s[6] = nw * inv
+    s[7] = nx * inv
+    s[8] = ny * inv
+    s[9] = nz * inv
+
+
+@njit(cache=True)
+def rk4_step_reference(
+    s: np.ndarray,
+    thrust: float,
+    tx: float,
+    ty: float,
+    tz: float,
+    par: np.ndarray,
+    dt: float,
+) -> None:
+    """Textbook array-form RK4 on `derivative` (for tests of the fast `rk4_step`)."""
     n = STATE_SIZE
+    k1 = np.empty(n)
+    k2 = np.empty(n)
+    k3 = np.empty(n)
+    k4 = np.empty(n)
+    tmp = np.empty(n)
     derivative(s, thrust, tx, ty, tz, par, k1)
     h = 0.5 * dt
     for i in range(n):
@@ -183,10 +292,8 @@ def rk4_step(
     for i in range(n):
         s[i] += c * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
     qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
-    if qn > 0.0:
-        inv = 1.0 / qn
-        for i in range(6, 10):
-            s[i] *= inv
+    for i in range(6, 10):
+        s[i] /= qn
 
 
 @njit(cache=True, parallel=True)
@@ -210,10 +317,9 @@ def integrate_open_loop(
     """
     n_runs = states.shape[0]
     for r in prange(n_runs):
-        work = np.empty((5, STATE_SIZE))
         s = states[r]
         for _ in range(n_steps):
-            rk4_step(s, thrust[r], torque[r, 0], torque[r, 1], torque[r, 2], params[r], dt, work)
+            rk4_step(s, thrust[r], torque[r, 0], torque[r, 1], torque[r, 2], params[r], dt)
 
 
 def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:

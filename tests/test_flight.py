@@ -1,0 +1,364 @@
+"""The compiled two-vehicle flight kernel and `FlightBatch` (SPEC §5–§7)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from workbench import GRAVITY
+from workbench.control import axis_gains, lqr_gain
+from workbench.dynamics import VehicleParams
+from workbench.errors import ParameterError
+from workbench.mission.flight import (
+    N_LOG,
+    STATUS_ACTIVE,
+    STATUS_DIVERGED,
+    STATUS_DOCKED,
+    STATUS_NONFINITE,
+    STATUS_STOPPED,
+    FlightBatch,
+    straight_line_path,
+)
+from workbench.planning.reference import PATH_SIZE, reference_at
+
+NO_DRAG = VehicleParams(drag_coefficient=0.0)
+
+
+def two_phase_path(
+    f0: np.ndarray,
+    d0: np.ndarray,
+    v: np.ndarray,
+    *,
+    t0: float = 0.0,
+    r_s: float = 1.5,
+    w1: float = 1.5,
+    w2: float = 1.8,
+    q: float = 1.0,
+) -> tuple[np.ndarray, float]:
+    """SPEC §2's closed-form path from follower position ``f0`` to docking point ``d0`` (at t0).
+
+    Returns the packed row and t_f (relative to t0).
+    """
+    f0, d0, v = (np.asarray(a, dtype=float) for a in (f0, d0, v))
+    e0 = f0 - d0
+    row = np.zeros(PATH_SIZE)
+    row[0] = t0
+    row[3:6] = d0
+    row[6:9] = v
+    dist = np.linalg.norm(e0)
+    if dist <= r_s:  # inside the safety radius: phase 2 only
+        t2 = dist / math.sqrt(w2)
+        row[1], row[2] = 0.0, t2
+        row[17:20] = e0
+        row[20:23] = -e0 / t2
+        return row, t2
+    s = r_s * e0 / dist  # safety point on the follower's side of the docking point
+    u0 = e0 - s
+    nu = np.linalg.norm(u0)
+    t_i = math.asinh(nu * math.sqrt(q / w1)) / math.sqrt(q)
+    t2 = r_s / math.sqrt(w2)
+    row[1], row[2] = t_i, t_i + t2
+    row[9:12] = s
+    row[12:15] = u0 / nu
+    row[15] = math.sqrt(w1 / q)
+    row[16] = math.sqrt(q)
+    row[17:20] = s
+    row[20:23] = -s / t2
+    return row, t_i + t2
+
+
+def test_two_phase_helper_is_continuous_in_position() -> None:
+    row, tf = two_phase_path([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0])
+    out = np.empty(12)
+    reference_at(row, 0.0, out)
+    np.testing.assert_allclose(out[:3], [-10.0, 3.0, 12.0], atol=1e-12)
+    before, after = np.empty(12), np.empty(12)
+    reference_at(row, row[1] - 1e-9, before)
+    reference_at(row, row[1] + 1e-9, after)
+    np.testing.assert_allclose(before[:3], after[:3], atol=1e-7)
+    reference_at(row, tf + 1.0, out)
+    np.testing.assert_allclose(out[:3], [4.0 * (tf + 1.0), 0.0, 10.0], atol=1e-9)
+
+
+def test_hover_holds_altitude() -> None:
+    # start displaced sideways so the loop has to tilt; altitude must still hold
+    fb = FlightBatch([0.5, 0.3, 10.0], [100.0, 0.0, 10.0], [0.0, 0.0, 0.0])
+    fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [0.0, 0.0, 0.0]))
+    lg = fb.advance(5000)  # 10 s
+    z = lg.follower_p[0, :, 2]
+    assert np.max(np.abs(z - 10.0)) < 0.01
+    assert np.max(lg.tilt[0]) > 0.01  # it did tilt
+    assert np.linalg.norm(lg.follower_p[0, -1, :2]) < 0.05
+    assert lg.thrust[0, -1] == pytest.approx(fb.follower_params.mass * GRAVITY, rel=1e-3)
+
+
+def test_straight_line_without_drag_converges_to_zero_error() -> None:
+    # leader parked far off the line so the follower never docks with it
+    fb = FlightBatch([0.0, 1.0, 10.0], [0.0, 500.0, 10.0], [0.0, 0.0, 0.0], follower=NO_DRAG)
+    fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [4.0, 0.0, 0.0]))
+    lg = fb.advance(20_000)  # 40 s
+    err = np.linalg.norm(lg.follower_p[0] - lg.ref_p[0], axis=1)
+    verr = np.linalg.norm(lg.follower_v[0] - lg.ref_v[0], axis=1)
+    assert err[0] == pytest.approx(1.0)
+    assert err[-1] < 1e-3 and verr[-1] < 1e-3
+    n = err.size
+    assert err[-1] < 0.1 * np.max(err[n // 2 :])  # still shrinking, not a plateau
+    np.testing.assert_allclose(lg.ref_v[0, -1], [4.0, 0.0, 0.0])
+
+
+def test_unmodelled_drag_gives_the_predicted_trailing_error() -> None:
+    # the follower never compensates drag (paper §IV): at constant speed the LQR settles
+    # where kp·e = k_d v²/m (velocity error 0)
+    p = VehicleParams()
+    fb = FlightBatch(
+        [0.0, 0.0, 10.0], [0.0, 500.0, 10.0], [0.0, 0.0, 0.0], follower_velocity=[4.0, 0.0, 0.0]
+    )
+    fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [4.0, 0.0, 0.0]))
+    lg = fb.advance(15_000)
+    kp = axis_gains(lqr_gain(0.02))[0, 0]
+    lag = p.drag_coefficient * 16.0 / p.mass / kp
+    assert lg.ref_p[0, -1, 0] - lg.follower_p[0, -1, 0] == pytest.approx(lag, rel=0.02)
+
+
+def _leader_track(mode: str, leader: VehicleParams | None = None) -> np.ndarray:
+    fb = FlightBatch(
+        [0.0, 0.0, 10.0],
+        [10.0, 5.0, 12.0],
+        [4.0, 0.0, 0.0],
+        leader=leader,
+        leader_mode=mode,
+        divergence_limit=1e6,
+    )
+    return fb.advance(10_000).leader_p[0].copy()  # 20 s
+
+
+def test_simulated_leader_matches_kinematic_leader() -> None:
+    sim = _leader_track("simulated")
+    kin = _leader_track("kinematic")
+    assert sim.shape == kin.shape == (1000, 3)
+    assert np.max(np.linalg.norm(sim - kin, axis=1)) < 0.03
+    # without drag feed-forward the same leader trails by metres: the comparison is real
+    lazy = _leader_track("simulated", VehicleParams(drag_compensation=False))
+    assert np.linalg.norm(lazy[-1] - kin[-1]) > 1.0
+
+
+def test_simulated_leader_recovers_from_untrimmed_start() -> None:
+    ls = np.zeros(13)
+    ls[0:3] = [10.0, 5.0, 12.0]
+    ls[3] = 4.0
+    ls[6] = 1.0  # level, not tilted against drag
+    fb = FlightBatch([0, 0, 10.0], ls[0:3], ls[3:6], leader_state=ls, divergence_limit=1e6)
+    lg = fb.advance(10_000)
+    kin = ls[0:3] + lg.time[0][:, None] * ls[3:6]
+    d = np.linalg.norm(lg.leader_p[0] - kin, axis=1)
+    assert d[-1] < 0.01 and np.max(d) < 1.0
+
+
+def test_docking_detection_and_log_shapes() -> None:
+    r = 3
+    f0 = np.array([[-12.0, 4.0, 11.0], [-8.0, -6.0, 10.0], [-15.0, 0.0, 14.0]])
+    l0 = np.array([[0.0, 0.0, 10.0]] * r)
+    v = np.array([4.0, 0.0, 0.0])
+    off = np.array([0.0, 0.0, -0.5])
+    # start at the leader's velocity and soften the plan (q < 1) so it is trackable
+    fb = FlightBatch(
+        f0,
+        l0,
+        v,
+        follower=NO_DRAG,
+        follower_velocity=v,
+        docking_offset=off,
+        leader_mode="kinematic",
+        r_dock=0.15,
+    )
+    rows, tfs = zip(*(two_phase_path(f0[i], l0[i] + off, v, q=0.1) for i in range(r)))
+    fb.set_follower_paths(np.array(rows))
+    n_steps = 7_500  # 15 s
+    lg = fb.advance(n_steps)
+    n = n_steps // fb.control_every
+    assert lg.data.shape == (r, n, N_LOG)
+    assert lg.time.shape == (r, n) and lg.thrust.shape == (r, n) and lg.tilt.shape == (r, n)
+    for arr in (lg.follower_p, lg.follower_v, lg.leader_p, lg.leader_v, lg.ref_p, lg.ref_v):
+        assert arr.shape == (r, n, 3)
+    assert lg.ref_a.shape == lg.u.shape == lg.follower_a.shape == (r, n, 3)
+    assert lg.follower_q.shape == lg.leader_q.shape == (r, n, 4)
+    np.testing.assert_allclose(lg.time, np.broadcast_to(np.arange(n) * 0.02, (r, n)), atol=1e-12)
+    assert np.all(fb.status == STATUS_DOCKED)
+    for i in range(r):
+        assert tfs[i] - 1.0 < fb.dock_time[i] < n_steps * fb.dt
+        assert fb.min_distance[i] < 0.15
+        rel = fb.dock_relvel[i]
+        assert np.all(np.isfinite(rel)) and np.linalg.norm(rel) < 2.0
+        valid = lg.valid[i]
+        k_dock = int(np.ceil(fb.dock_time[i] / 0.02 - 1e-9))
+        assert valid[:k_dock].all() and not valid[k_dock:].any()
+        ph = lg.phase[i][valid]
+        assert ph[0] == 1 and 2 in ph and np.all(np.diff(ph) >= 0)
+        assert np.all(lg.phase[i][~valid] == -1)
+        # every logged row before contact is outside r_dock (the check runs every physics
+        # step), and the last one is within one control period of it
+        d = np.linalg.norm(lg.follower_p[i][valid] - lg.leader_p[i][valid] - off, axis=1)
+        assert np.min(d) >= 0.15
+        assert d[-1] < 0.15 + 0.02 * (np.linalg.norm(rel) + 0.5)
+        assert np.min(d) >= fb.min_distance[i]
+    frozen = fb.state.copy()
+    fb.advance(500)
+    np.testing.assert_array_equal(fb.state, frozen)  # docked runs stop changing
+    assert fb.log.data.shape == (r, n + 50, N_LOG)
+
+
+def _batch_inputs(r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(11)
+    f0 = rng.uniform([-20, -8, 8], [-8, 8, 14], size=(r, 3))
+    l0 = rng.uniform([-2, -2, 9], [2, 2, 11], size=(r, 3))
+    v = rng.uniform([2, -1, -0.2], [5, 1, 0.2], size=(r, 3))
+    rows = np.array([two_phase_path(f0[i], l0[i], v[i])[0] for i in range(r)])
+    return f0, l0, v, rows
+
+
+def _replanned_flight(
+    f0: np.ndarray,
+    l0: np.ndarray,
+    v: np.ndarray,
+    *,
+    parallel: bool,
+    chunks: int,
+    chunk: int,
+    follower: list[VehicleParams],
+    leader_mode: str = "simulated",
+) -> FlightBatch:
+    """Fly with a re-plan from the follower's current state every ``chunk`` steps."""
+    fb = FlightBatch(f0, l0, v, follower=follower, leader_mode=leader_mode, parallel=parallel)
+    for _ in range(chunks):
+        t = fb.time
+        rows = np.array(
+            [
+                two_phase_path(fb.follower_state[i, 0:3], fb.leader_state[i, 0:3], v[i], t0=t)[0]
+                for i in range(fb.n_runs)
+            ]
+        )
+        fb.set_follower_paths(rows)
+        fb.advance(chunk)
+    return fb
+
+
+def test_batched_run_equals_one_by_one() -> None:
+    r = 5
+    f0, l0, v, _ = _batch_inputs(r)
+    # mixed vehicles: the drag-free ones dock (runs stop at different times), the others not
+    followers = [NO_DRAG, VehicleParams(), NO_DRAG, VehicleParams(motor_tau=0.03), NO_DRAG]
+    batch = _replanned_flight(f0, l0, v, parallel=True, chunks=12, chunk=500, follower=followers)
+    for i in range(r):
+        sl = slice(i, i + 1)
+        one = _replanned_flight(
+            f0[sl], l0[sl], v[sl], parallel=False, chunks=12, chunk=500, follower=[followers[i]]
+        )
+        np.testing.assert_array_equal(one.state[0], batch.state[i])
+        np.testing.assert_array_equal(one.log.data[0], batch.log.data[i])
+        np.testing.assert_array_equal(one.status[0], batch.status[i])
+        np.testing.assert_array_equal(one.min_distance[0], batch.min_distance[i])
+        np.testing.assert_array_equal(one.dock_time[0], batch.dock_time[i])
+    assert (batch.status == STATUS_DOCKED).sum() >= 2
+    assert (batch.status == STATUS_ACTIVE).sum() >= 1
+
+
+def test_chunked_calls_equal_one_call() -> None:
+    f0, l0, v, rows = _batch_inputs(2)
+    a = FlightBatch(f0, l0, v)
+    a.set_follower_paths(rows)
+    a.advance(3000)
+    b = FlightBatch(f0, l0, v)
+    b.set_follower_paths(rows)
+    for n in (7, 500, 993, 1000, 500):  # odd sizes: control steps straddle call boundaries
+        b.advance(n)
+    assert a.step == b.step == 3000
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.ctrl, b.ctrl)
+    np.testing.assert_array_equal(a.log.data, b.log.data)
+
+
+def test_quaternion_unit_in_aggressive_full_loop() -> None:
+    rng = np.random.default_rng(5)
+    fb = FlightBatch([0.0, 0.0, 20.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], divergence_limit=1e4)
+    # a new far target every 0.5 s: constant re-planning at the tilt and thrust limits
+    for _ in range(60):
+        target = fb.follower_state[0, 0:3] + rng.normal(scale=15.0, size=3)
+        row, _ = two_phase_path(fb.follower_state[0, 0:3], target, np.zeros(3), t0=fb.time)
+        fb.set_follower_paths(row)
+        fb.advance(250)
+    lg = fb.log
+    assert fb.status[0] == STATUS_ACTIVE
+    assert np.max(lg.tilt) > math.radians(30)
+    np.testing.assert_allclose(np.linalg.norm(lg.follower_q[0], axis=1), 1.0, rtol=0, atol=1e-12)
+    assert np.all(lg.thrust[0] <= fb.follower_params.thrust_max * (1 + 1e-12))
+
+
+def test_logged_acceleration_matches_velocity_change() -> None:
+    fb = FlightBatch([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0], leader_mode="kinematic")
+    row, _ = two_phase_path([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0])
+    fb.set_follower_paths(row)
+    lg = fb.advance(2000)
+    dv = np.diff(lg.follower_v[0], axis=0) / 0.02
+    a_mid = 0.5 * (lg.follower_a[0, 1:] + lg.follower_a[0, :-1])
+    scale = np.max(np.abs(dv))
+    assert scale > 1.0
+    assert np.max(np.abs(dv - a_mid)) < 0.05 * scale
+
+
+def test_divergence_and_nonfinite_stop_runs() -> None:
+    fb = FlightBatch(
+        [[0.0, 0.0, 10.0]] * 3, [5.0, 0.0, 10.0], [10.0, 0.0, 0.0], divergence_limit=20.0,
+        leader_mode="kinematic",
+    )
+    fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [0.0, 0.0, 0.0]))
+    fb.state[1, 0, 3] = np.nan
+    fb.stop([2])
+    lg = fb.advance(1500)
+    assert fb.status.tolist() == [STATUS_DIVERGED, STATUS_NONFINITE, STATUS_STOPPED]
+    assert lg.valid[2].sum() == 0 and lg.valid[1].sum() == 1
+    # leader 5 m ahead at 10 m/s: passes 20 m after 1.5 s
+    assert 1.4 < lg.time[0][lg.valid[0]][-1] < 1.6
+    assert np.all(np.isfinite(lg.time))
+
+
+def test_docked_at_start() -> None:
+    fb = FlightBatch([0.0, 0.0, 10.0], [0.05, 0.0, 10.0], [1.0, 0.0, 0.0])
+    assert fb.status[0] == STATUS_DOCKED and fb.dock_time[0] == 0.0
+    lg = fb.advance(100)
+    assert not lg.valid.any()
+
+
+def test_bad_inputs_raise() -> None:
+    with pytest.raises(ParameterError):
+        FlightBatch([0, 0, 0], [1, 0, 0], [0, 0, 0], leader_mode="magic")
+    with pytest.raises(ParameterError):
+        FlightBatch([0, 0, 0], [1, 0, 0], [0, 0, 0], physics_dt=0.0)
+    with pytest.raises(ParameterError):
+        FlightBatch([0, 0, 0], [1, 0, 0], [0, 0, 0], control_every=0)
+    with pytest.raises(ParameterError):
+        FlightBatch([[0, 0, 0]] * 2, [[1, 0, 0]] * 3, [0, 0, 0])
+    with pytest.raises(ParameterError):
+        FlightBatch([np.nan, 0, 0], [1, 0, 0], [0, 0, 0])
+    fb = FlightBatch([0, 0, 0], [1, 0, 0], [0, 0, 0])
+    with pytest.raises(ParameterError):
+        fb.set_follower_paths(np.zeros(PATH_SIZE - 1))
+    with pytest.raises(ParameterError):
+        fb.advance(-1)
+
+
+def test_log_every_subsamples_and_zero_disables() -> None:
+    f0, l0, v, rows = _batch_inputs(2)
+    runs = []
+    for every in (1, 5, 0):
+        fb = FlightBatch(f0, l0, v, log_every=every, capacity_steps=100)  # forces log growth
+        fb.set_follower_paths(rows)
+        fb.advance(1234)
+        fb.advance(1766)
+        runs.append(fb)
+    full, sub, off = runs
+    assert full.log.data.shape[1] == 300 and sub.log.data.shape[1] == 60
+    assert off.log.data.shape == (2, 0, N_LOG)
+    np.testing.assert_array_equal(sub.log.data, full.log.data[:, ::5])
+    np.testing.assert_array_equal(off.state, full.state)  # logging never changes the flight

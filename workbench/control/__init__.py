@@ -1,0 +1,24 @@
+"""Outer-loop LQR, the acceleration → attitude map g_kin and the inner attitude loop (SPEC §5)."""
+
+from workbench.control.attitude import N_CTRL, attitude_pid, g_kin, init_controller_state
+from workbench.control.lqr import (
+    FREYJA_Q,
+    FREYJA_R,
+    axis_gains,
+    continuous_lqr_gain,
+    double_integrator,
+    lqr_gain,
+)
+
+__all__ = [
+    "FREYJA_Q",
+    "FREYJA_R",
+    "N_CTRL",
+    "attitude_pid",
+    "axis_gains",
+    "continuous_lqr_gain",
+    "double_integrator",
+    "g_kin",
+    "init_controller_state",
+    "lqr_gain",
+]

@@ -1,0 +1,784 @@
+"""Compiled two-vehicle flight kernel (SPEC §5–§7) and its Python wrapper `FlightBatch`.
+
+A batch of ``R`` independent runs; each run holds two vehicles, index 0 the *follower*,
+index 1 the *leader*.  Each vehicle tracks its own packed path
+(`workbench.planning.reference`); the leader's is a straight line ``L0 + V t``.
+
+Per physics step (default 500 Hz), per run:
+
+1. every ``control_every``-th step (default 10 → 50 Hz): outer loop per vehicle —
+   ``u = −K (x − x_r) + P̈`` then `g_kin` → thrust and roll/pitch set-points, held until the
+   next control step; one log row is written (the state at that instant);
+2. inner loop: attitude PID → torques, thrust lag, RK4 step of the rigid body (a kinematic
+   leader is instead set to its path: ``p = L0 + V t``, ``v = V``);
+3. docking / divergence check at the new time; a run that docks or diverges freezes.
+
+All integrator and controller state lives in arrays that persist across calls, so the
+mission can call `FlightBatch.advance` once per re-planning period and swap the follower's
+path in between with `FlightBatch.set_follower_paths`.
+
+Caching caveat: numba's ``cache=True`` invalidates a kernel only when *its own* source
+file changes.  These kernels inline code from `workbench.dynamics.rigid_body`,
+`workbench.control.attitude`, `workbench.dynamics.vehicle` (index constants) and
+`workbench.planning.reference`; after editing those, delete the ``*.nbi``/``*.nbc`` files
+under ``workbench/*/__pycache__`` or the old code keeps running.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from workbench.control.attitude import (
+    C_PITCH_D,
+    C_ROLL_D,
+    C_T_CMD,
+    C_TILT_CMD,
+    C_U,
+    N_CTRL,
+    attitude_pid,
+    g_kin,
+    init_controller_state,
+    motor_thrust,
+)
+from workbench.control.lqr import axis_gains, lqr_gain
+from workbench.dynamics.rigid_body import (
+    STATE_SIZE,
+    euler_zyx,
+    rk4_step,
+    tilt_angle,
+    trim_state,
+    true_acceleration,
+)
+from workbench.dynamics.vehicle import N_PARAMS, VehicleParams
+from workbench.errors import ParameterError, require_positive_finite
+from workbench.planning.reference import PATH_SIZE, reference_at
+
+FOLLOWER = 0
+LEADER = 1
+
+STATUS_ACTIVE = 0
+STATUS_DOCKED = 1
+STATUS_DIVERGED = 2
+"""Follower farther than the divergence limit from the docking point."""
+STATUS_NONFINITE = 3
+"""A state became NaN/inf."""
+STATUS_STOPPED = 4
+"""Stopped by the caller (e.g. time limit); the kernel never sets it."""
+
+PARALLEL_MIN_RUNS = 16
+"""Below this many runs the thread pool's start/stop cost outweighs the gain."""
+
+LINE_T_FINAL = 1e300
+"""``t_f`` of a straight-line path: effectively never ends, and finite for numba."""
+
+# Log columns (one row per control step), see `FlightLog` for meanings and units.
+L_TIME = 0
+L_FP = 1
+L_FV = 4
+L_FQ = 7
+L_LP = 11
+L_LV = 14
+L_LQ = 17
+L_RP = 21
+L_RV = 24
+L_RA = 27
+L_U = 30
+L_THRUST = 33
+L_TILT = 34
+L_FA = 35
+L_PHASE = 38
+L_TILT_CMD = 39
+N_LOG = 40
+
+
+def straight_line_path(position: np.ndarray, velocity: np.ndarray, *, t0: float = 0.0) -> np.ndarray:
+    """Packed path(s) ``x(t) = position + velocity (t − t0)`` that never end.
+
+    Args:
+        position: Start position, m, shape (3,) or (R, 3).
+        velocity: Constant velocity, m/s, same leading shape.
+        t0: Absolute time of ``position``, s.
+
+    Returns:
+        Packed rows, shape (PATH_SIZE,) or (R, PATH_SIZE).
+    """
+    p = np.asarray(position, dtype=np.float64)
+    v = np.asarray(velocity, dtype=np.float64)
+    p, v = np.broadcast_arrays(p, v)
+    out = np.zeros(p.shape[:-1] + (PATH_SIZE,))
+    out[..., 0] = t0
+    out[..., 1] = 0.0  # t_i = 0: no approach phase
+    out[..., 2] = LINE_T_FINAL
+    out[..., 3:6] = p
+    out[..., 6:9] = v
+    return out
+
+
+@njit(cache=True, inline="always")
+def _outer_loop(
+    s: np.ndarray,
+    c: np.ndarray,
+    path: np.ndarray,
+    par: np.ndarray,
+    gains: np.ndarray,
+    t: float,
+    ref: np.ndarray,
+) -> int:
+    """LQR + feedforward and g_kin for one vehicle; writes set-points into ``c``."""
+    phase = reference_at(path, t, ref)
+    for k in range(3):
+        c[C_U + k] = (
+            -gains[k, 0] * (s[k] - ref[k]) - gains[k, 1] * (s[3 + k] - ref[3 + k]) + ref[6 + k]
+        )
+    _, _, yaw = euler_zyx(s)
+    thrust, roll_d, pitch_d, tilt = g_kin(
+        c[C_U], c[C_U + 1], c[C_U + 2], s[3], s[4], s[5], yaw, par
+    )
+    c[C_T_CMD] = thrust
+    c[C_ROLL_D] = roll_d
+    c[C_PITCH_D] = pitch_d
+    c[C_TILT_CMD] = tilt
+    return phase
+
+
+@njit(cache=True, inline="always")
+def _write_nan_row(lg: np.ndarray, slot: int, t: float) -> None:
+    lg[slot, L_TIME] = t
+    for j in range(1, N_LOG):
+        lg[slot, j] = np.nan
+
+
+@njit(cache=True)
+def _flight_run(
+    r: int,
+    state: np.ndarray,
+    ctrl: np.ndarray,
+    paths: np.ndarray,
+    params: np.ndarray,
+    gains: np.ndarray,
+    dock_offset: np.ndarray,
+    status: np.ndarray,
+    dock_time: np.ndarray,
+    dock_relvel: np.ndarray,
+    min_dist: np.ndarray,
+    log: np.ndarray,
+    k0: int,
+    n_steps: int,
+    dt: float,
+    control_every: int,
+    leader_kinematic: bool,
+    r_dock: float,
+    divergence_limit: float,
+    log_offset: int,
+    log_period: int,
+) -> None:
+    """Advance run ``r`` of the batch; arguments as in `flight_kernel`."""
+    lg = log[r]
+    slot = log_offset
+    start = 0
+    if status[r] == STATUS_ACTIVE:
+        sf = state[r, 0]
+        sl = state[r, 1]
+        cf = ctrl[r, 0]
+        cl = ctrl[r, 1]
+        pf = paths[r, 0]
+        pl = paths[r, 1]
+        parf = params[r, 0]
+        parl = params[r, 1]
+        off = dock_offset[r]
+        ref = np.empty(12)
+        refl = np.empty(12)
+        for i in range(n_steps):
+            k = k0 + i
+            t = k * dt
+            is_ctrl = k % control_every == 0
+            is_log = log_period > 0 and k % log_period == 0
+            phase = 0
+            if is_ctrl:
+                phase = _outer_loop(sf, cf, pf, parf, gains, t, ref)
+                if not leader_kinematic:
+                    _outer_loop(sl, cl, pl, parl, gains, t, refl)
+            # inner loop of the follower at the physics rate
+            tx, ty, tz = attitude_pid(cf, sf, parf, dt)
+            thrust = motor_thrust(cf, parf, dt)
+            if is_log:
+                row = lg[slot]
+                row[L_TIME] = t
+                for j in range(3):
+                    row[L_FP + j] = sf[j]
+                    row[L_FV + j] = sf[3 + j]
+                    row[L_LP + j] = sl[j]
+                    row[L_LV + j] = sl[3 + j]
+                    row[L_RP + j] = ref[j]
+                    row[L_RV + j] = ref[3 + j]
+                    row[L_RA + j] = ref[6 + j]
+                    row[L_U + j] = cf[C_U + j]
+                for j in range(4):
+                    row[L_FQ + j] = sf[6 + j]
+                    row[L_LQ + j] = sl[6 + j]
+                row[L_THRUST] = cf[C_T_CMD]
+                row[L_TILT] = tilt_angle(sf)
+                row[L_TILT_CMD] = cf[C_TILT_CMD]
+                ax, ay, az = true_acceleration(sf, thrust, parf)
+                row[L_FA] = ax
+                row[L_FA + 1] = ay
+                row[L_FA + 2] = az
+                row[L_PHASE] = phase
+                slot += 1
+            rk4_step(sf, thrust, tx, ty, tz, parf, dt)
+            t1 = (k + 1) * dt
+            if leader_kinematic:
+                reference_at(pl, t1, refl)
+                for j in range(6):
+                    sl[j] = refl[j]
+            else:
+                lx, ly, lz = attitude_pid(cl, sl, parl, dt)
+                lthrust = motor_thrust(cl, parl, dt)
+                rk4_step(sl, lthrust, lx, ly, lz, parl, dt)
+            dx = sf[0] - sl[0] - off[0]
+            dy = sf[1] - sl[1] - off[1]
+            dz = sf[2] - sl[2] - off[2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if d < min_dist[r]:
+                min_dist[r] = d
+            start = i + 1
+            if d < r_dock:
+                status[r] = STATUS_DOCKED
+                dock_time[r] = t1
+                for j in range(3):
+                    dock_relvel[r, j] = sf[3 + j] - sl[3 + j]
+                break
+            if not d <= divergence_limit:
+                # NaN compares false, so this also catches non-finite states
+                status[r] = STATUS_DIVERGED if math.isfinite(d) else STATUS_NONFINITE
+                break
+    # rows for the control steps this run no longer takes
+    if log_period > 0:
+        for i in range(start, n_steps):
+            k = k0 + i
+            if k % log_period == 0:
+                _write_nan_row(lg, slot, k * dt)
+                slot += 1
+
+
+@njit(cache=True, parallel=True)
+def flight_kernel(
+    state: np.ndarray,
+    ctrl: np.ndarray,
+    paths: np.ndarray,
+    params: np.ndarray,
+    gains: np.ndarray,
+    dock_offset: np.ndarray,
+    status: np.ndarray,
+    dock_time: np.ndarray,
+    dock_relvel: np.ndarray,
+    min_dist: np.ndarray,
+    log: np.ndarray,
+    k0: int,
+    n_steps: int,
+    dt: float,
+    control_every: int,
+    leader_kinematic: bool,
+    r_dock: float,
+    divergence_limit: float,
+    log_offset: int,
+    log_period: int,
+) -> None:
+    """Advance every active run by ``n_steps`` physics steps, in place.
+
+    Args:
+        state: (R, 2, 13) rigid-body states (follower, leader), m, m/s, quaternion, rad/s.
+        ctrl: (R, 2, N_CTRL) controller states (`workbench.control.attitude`).
+        paths: (R, 2, PATH_SIZE) packed paths tracked by each vehicle.
+        params: (R, 2, N_PARAMS) packed vehicle parameters.
+        gains: (3, 2) per-axis LQR gains ``[kp, kv]`` (1/s², 1/s).
+        dock_offset: (R, 3) docking point relative to the leader's position, m.
+        status: (R,) int64 run status (`STATUS_*`); only ``STATUS_ACTIVE`` runs advance.
+        dock_time: (R,) time of docking, s (written on docking).
+        dock_relvel: (R, 3) follower minus leader velocity at docking, m/s.
+        min_dist: (R,) running minimum follower–docking-point distance, m.
+        log: (R, n_slots, N_LOG) log rows; this call writes one row per logged step
+            starting at ``log_offset`` (NaN after a run stops; the time column always).
+        k0: Global physics step index at the start of the call (time = k·dt).
+        n_steps: Physics steps to advance.
+        dt: Physics step, s.
+        control_every: Physics steps per control step.
+        leader_kinematic: Set the leader to its path each step instead of simulating it.
+        r_dock: Docking radius, m.
+        divergence_limit: Follower–docking-point distance that counts as diverged, m.
+        log_offset: Index of the first log row this call writes.
+        log_period: Physics steps between log rows, a multiple of ``control_every``
+            (rows at ``k % log_period == 0``, right after that control update); 0 = no log.
+    """
+    for r in prange(state.shape[0]):
+        _flight_run(
+            r,
+            state,
+            ctrl,
+            paths,
+            params,
+            gains,
+            dock_offset,
+            status,
+            dock_time,
+            dock_relvel,
+            min_dist,
+            log,
+            k0,
+            n_steps,
+            dt,
+            control_every,
+            leader_kinematic,
+            r_dock,
+            divergence_limit,
+            log_offset,
+            log_period,
+        )
+
+
+@njit(cache=True)
+def flight_kernel_serial(
+    state: np.ndarray,
+    ctrl: np.ndarray,
+    paths: np.ndarray,
+    params: np.ndarray,
+    gains: np.ndarray,
+    dock_offset: np.ndarray,
+    status: np.ndarray,
+    dock_time: np.ndarray,
+    dock_relvel: np.ndarray,
+    min_dist: np.ndarray,
+    log: np.ndarray,
+    k0: int,
+    n_steps: int,
+    dt: float,
+    control_every: int,
+    leader_kinematic: bool,
+    r_dock: float,
+    divergence_limit: float,
+    log_offset: int,
+    log_period: int,
+) -> None:
+    """`flight_kernel` on the calling thread only (no thread-pool overhead for small batches)."""
+    for r in range(state.shape[0]):
+        _flight_run(
+            r,
+            state,
+            ctrl,
+            paths,
+            params,
+            gains,
+            dock_offset,
+            status,
+            dock_time,
+            dock_relvel,
+            min_dist,
+            log,
+            k0,
+            n_steps,
+            dt,
+            control_every,
+            leader_kinematic,
+            r_dock,
+            divergence_limit,
+            log_offset,
+            log_period,
+        )
+
+
+def _count_multiples(k0: int, n_steps: int, period: int) -> int:
+    """Number of ``k`` in ``[k0, k0 + n_steps)`` with ``k % period == 0`` (0 if period is 0)."""
+    if period <= 0:
+        return 0
+    first = -(-k0 // period) * period
+    end = k0 + n_steps
+    return 0 if first >= end else (end - 1 - first) // period + 1
+
+
+@dataclass(frozen=True)
+class FlightLog:
+    """Views into the flight log, one row per control step, leading run axis.
+
+    Rows after a run stopped are NaN except ``time``.  All arrays are views of ``data``
+    (shape ``(R, n, N_LOG)``); copy them to keep them past the next `FlightBatch.advance`
+    that grows the log.
+
+    Attributes:
+        data: The packed log, (R, n, N_LOG).
+    """
+
+    data: np.ndarray
+
+    @property
+    def time(self) -> np.ndarray:
+        """(R, n) time, s."""
+        return self.data[:, :, L_TIME]
+
+    @property
+    def follower_p(self) -> np.ndarray:
+        """(R, n, 3) follower position, m."""
+        return self.data[:, :, L_FP : L_FP + 3]
+
+    @property
+    def follower_v(self) -> np.ndarray:
+        """(R, n, 3) follower velocity, m/s."""
+        return self.data[:, :, L_FV : L_FV + 3]
+
+    @property
+    def follower_q(self) -> np.ndarray:
+        """(R, n, 4) follower attitude quaternion (w, x, y, z)."""
+        return self.data[:, :, L_FQ : L_FQ + 4]
+
+    @property
+    def leader_p(self) -> np.ndarray:
+        """(R, n, 3) leader position, m."""
+        return self.data[:, :, L_LP : L_LP + 3]
+
+    @property
+    def leader_v(self) -> np.ndarray:
+        """(R, n, 3) leader velocity, m/s."""
+        return self.data[:, :, L_LV : L_LV + 3]
+
+    @property
+    def leader_q(self) -> np.ndarray:
+        """(R, n, 4) leader attitude quaternion (w, x, y, z)."""
+        return self.data[:, :, L_LQ : L_LQ + 4]
+
+    @property
+    def ref_p(self) -> np.ndarray:
+        """(R, n, 3) follower reference position, m."""
+        return self.data[:, :, L_RP : L_RP + 3]
+
+    @property
+    def ref_v(self) -> np.ndarray:
+        """(R, n, 3) follower reference velocity, m/s."""
+        return self.data[:, :, L_RV : L_RV + 3]
+
+    @property
+    def ref_a(self) -> np.ndarray:
+        """(R, n, 3) follower reference (feedforward) acceleration, m/s²."""
+        return self.data[:, :, L_RA : L_RA + 3]
+
+    @property
+    def u(self) -> np.ndarray:
+        """(R, n, 3) commanded acceleration before clamping, m/s²."""
+        return self.data[:, :, L_U : L_U + 3]
+
+    @property
+    def thrust(self) -> np.ndarray:
+        """(R, n) commanded thrust after clamping, N."""
+        return self.data[:, :, L_THRUST]
+
+    @property
+    def tilt(self) -> np.ndarray:
+        """(R, n) actual follower tilt (body z vs world z), rad."""
+        return self.data[:, :, L_TILT]
+
+    @property
+    def tilt_cmd(self) -> np.ndarray:
+        """(R, n) commanded tilt after clamping, rad."""
+        return self.data[:, :, L_TILT_CMD]
+
+    @property
+    def follower_a(self) -> np.ndarray:
+        """(R, n, 3) follower true acceleration from state and applied thrust, m/s².
+
+        ``T/m·body_z − k_d|v|v/m − g ẑ`` with the thrust applied over the step that starts at
+        this row's time (i.e. just after the control update).
+        """
+        return self.data[:, :, L_FA : L_FA + 3]
+
+    @property
+    def phase(self) -> np.ndarray:
+        """(R, n) int64 phase of the follower's reference (1, 2, 3; −1 after stop)."""
+        ph = self.data[:, :, L_PHASE]
+        return np.where(np.isnan(ph), -1, ph).astype(np.int64)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """(R, n) bool: the run was active at that row."""
+        return ~np.isnan(self.data[:, :, L_FP])
+
+
+def _per_run(name: str, value: np.ndarray | None, n_runs: int, width: int) -> np.ndarray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (width,):
+        a = np.broadcast_to(a, (n_runs, width))
+    if a.shape != (n_runs, width):
+        raise ParameterError(name, a.shape, f"shape ({width},) or ({n_runs}, {width})")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(name, "non-finite entries", "finite numbers")
+    return np.ascontiguousarray(a, dtype=np.float64).copy()
+
+
+def _params_per_run(
+    name: str,
+    value: VehicleParams | Sequence[VehicleParams] | None,
+    default: VehicleParams,
+    n_runs: int,
+) -> list[VehicleParams]:
+    if value is None:
+        return [default] * n_runs
+    if isinstance(value, VehicleParams):
+        return [value] * n_runs
+    runs = list(value)
+    if len(runs) != n_runs or not all(isinstance(p, VehicleParams) for p in runs):
+        raise ParameterError(name, f"{len(runs)} items", f"one VehicleParams or {n_runs} of them")
+    return runs
+
+
+class FlightBatch:
+    """A batch of ``R`` two-vehicle flights, advanced in chunks by the compiled kernel.
+
+    Both vehicles start in trim (constant velocity against gravity and drag).  The leader
+    tracks the straight line through ``leader_position`` at ``leader_velocity`` (also when
+    ``leader_state`` overrides its start); the follower tracks the straight line through
+    its own start state until `set_follower_paths` is called.
+
+    Typical use, one call per re-planning period::
+
+        fb = FlightBatch(F0, L0, V, n_runs=R, docking_offset=o)
+        while fb.active.any() and fb.time < t_max:
+            rows = plan(fb.follower_state, ..., t0=fb.time)   # (R, PATH_SIZE), t0 absolute
+            fb.set_follower_paths(rows)
+            fb.advance(500)                                   # 1 s at 500 Hz
+        fb.stop(fb.active)                                    # time limit
+        fb.status, fb.dock_time, fb.min_distance, fb.dock_relvel, fb.log.follower_p, ...
+
+    Time is global: ``fb.time = fb.step · physics_dt`` for every run; stopped runs freeze.
+
+    Args:
+        follower_position: Follower start, m, (3,) or (R, 3).
+        leader_position: Leader start, m, (3,) or (R, 3).
+        leader_velocity: Leader's constant velocity, m/s, (3,) or (R, 3).
+        n_runs: R (default: inferred from the first per-run input, else 1).
+        follower_velocity: Follower start velocity, m/s (default 0).
+        follower: Follower vehicle, or one per run (default `VehicleParams()`, no drag
+            compensation).
+        leader: Leader vehicle, or one per run (default
+            `VehicleParams(drag_compensation=True)`).
+        follower_state, leader_state: Optional full start states (13,) or (R, 13) that
+            override the trimmed ones.
+        docking_offset: Docking point relative to the leader, m, (3,) or (R, 3).
+        physics_dt: Physics step, s (default 1/500).
+        control_every: Physics steps per control step (default 10 → 50 Hz).
+        leader_mode: ``"simulated"`` (6-DOF with drag compensation) or ``"kinematic"``.
+        r_dock: Docking radius, m.
+        divergence_limit: Follower–docking-point distance that counts as diverged, m.
+        gains: LQR gain (3, 6); default `lqr_gain` at the control period.
+        log_every: Control steps per log row (default 1: every control step, 50 Hz);
+            0 turns logging off (Monte Carlo runs that only need the metrics).
+        capacity_steps: Physics steps to preallocate log rows for (grows as needed).
+        parallel: Spread runs over numba's threads: ``"auto"`` (when R >= `PARALLEL_MIN_RUNS`),
+            True or False.  Results are identical either way.
+    """
+
+    def __init__(
+        self,
+        follower_position: np.ndarray,
+        leader_position: np.ndarray,
+        leader_velocity: np.ndarray,
+        *,
+        n_runs: int | None = None,
+        follower_velocity: np.ndarray | None = None,
+        follower: VehicleParams | Sequence[VehicleParams] | None = None,
+        leader: VehicleParams | Sequence[VehicleParams] | None = None,
+        follower_state: np.ndarray | None = None,
+        leader_state: np.ndarray | None = None,
+        docking_offset: np.ndarray | None = None,
+        physics_dt: float = 1.0 / 500.0,
+        control_every: int = 10,
+        leader_mode: str = "simulated",
+        r_dock: float = 0.15,
+        divergence_limit: float = 1e3,
+        gains: np.ndarray | None = None,
+        log_every: int = 1,
+        capacity_steps: int = 10_000,
+        parallel: bool | str = "auto",
+    ) -> None:
+        if n_runs is None:
+            n_runs = 1
+            for a in (follower_position, leader_position, leader_velocity, follower_state):
+                if a is not None and np.ndim(a) == 2:
+                    n_runs = int(np.shape(a)[0])
+                    break
+        if int(n_runs) < 1:
+            raise ParameterError("n_runs", n_runs, "an integer >= 1")
+        r = self.n_runs = int(n_runs)
+        self.dt = require_positive_finite("physics_dt", physics_dt)
+        if int(control_every) != control_every or control_every < 1:
+            raise ParameterError("control_every", control_every, "an integer >= 1")
+        self.control_every = int(control_every)
+        if leader_mode not in ("simulated", "kinematic"):
+            raise ParameterError("leader_mode", leader_mode, "'simulated' or 'kinematic'")
+        self.leader_mode = leader_mode
+        self.r_dock = require_positive_finite("r_dock", r_dock)
+        self.divergence_limit = require_positive_finite("divergence_limit", divergence_limit)
+        self.follower_runs = _params_per_run("follower", follower, VehicleParams(), r)
+        self.leader_runs = _params_per_run(
+            "leader", leader, VehicleParams(drag_compensation=True), r
+        )
+        self.follower_params = self.follower_runs[0]
+        self.leader_params = self.leader_runs[0]
+        control_period = self.dt * self.control_every
+        k_full = lqr_gain(control_period) if gains is None else np.asarray(gains, dtype=np.float64)
+        self.gain_matrix = k_full
+        self.gains = np.ascontiguousarray(axis_gains(k_full))
+
+        fp = _per_run("follower_position", follower_position, r, 3)
+        fv = _per_run(
+            "follower_velocity", np.zeros(3) if follower_velocity is None else follower_velocity, r, 3
+        )
+        lp = _per_run("leader_position", leader_position, r, 3)
+        lv = _per_run("leader_velocity", leader_velocity, r, 3)
+        self.docking_offset = _per_run(
+            "docking_offset", np.zeros(3) if docking_offset is None else docking_offset, r, 3
+        )
+
+        self.state = np.empty((r, 2, STATE_SIZE))
+        self.ctrl = np.zeros((r, 2, N_CTRL))
+        for i in range(r):
+            self.state[i, FOLLOWER] = trim_state(self.follower_runs[i], fp[i], fv[i])
+            self.state[i, LEADER] = trim_state(self.leader_runs[i], lp[i], lv[i])
+            self.ctrl[i, FOLLOWER] = init_controller_state(self.follower_runs[i], fv[i])
+            self.ctrl[i, LEADER] = init_controller_state(self.leader_runs[i], lv[i])
+        if follower_state is not None:
+            self.state[:, FOLLOWER] = _per_run("follower_state", follower_state, r, STATE_SIZE)
+        if leader_state is not None:
+            self.state[:, LEADER] = _per_run("leader_state", leader_state, r, STATE_SIZE)
+
+        self.paths = np.zeros((r, 2, PATH_SIZE))
+        self.paths[:, FOLLOWER] = straight_line_path(
+            self.state[:, FOLLOWER, 0:3], self.state[:, FOLLOWER, 3:6]
+        )
+        self.paths[:, LEADER] = straight_line_path(lp, lv)
+        self.params = np.empty((r, 2, N_PARAMS))
+        for i in range(r):
+            self.params[i, FOLLOWER] = self.follower_runs[i].pack()
+            self.params[i, LEADER] = self.leader_runs[i].pack()
+
+        self.step = 0
+        self.status = np.zeros(r, dtype=np.int64)
+        self.dock_time = np.full(r, np.nan)
+        self.dock_relvel = np.full((r, 3), np.nan)
+        d = np.linalg.norm(
+            self.state[:, FOLLOWER, 0:3] - self.state[:, LEADER, 0:3] - self.docking_offset,
+            axis=1,
+        )
+        self.min_distance = d.copy()
+        at_start = d < self.r_dock
+        self.status[at_start] = STATUS_DOCKED
+        self.dock_time[at_start] = 0.0
+        self.dock_relvel[at_start] = (
+            self.state[at_start, FOLLOWER, 3:6] - self.state[at_start, LEADER, 3:6]
+        )
+        if int(log_every) != log_every or log_every < 0:
+            raise ParameterError("log_every", log_every, "an integer >= 0")
+        self.log_period = self.control_every * int(log_every)
+        cap = _count_multiples(0, max(int(capacity_steps), 1), self.log_period)
+        self._log = np.empty((r, cap, N_LOG))
+        self.n_logged = 0
+        if parallel not in ("auto", True, False):
+            raise ParameterError("parallel", parallel, "'auto', True or False")
+        self.parallel = r >= PARALLEL_MIN_RUNS if parallel == "auto" else bool(parallel)
+
+    @property
+    def time(self) -> float:
+        """Current simulation time, s."""
+        return self.step * self.dt
+
+    @property
+    def active(self) -> np.ndarray:
+        """(R,) bool: runs still flying."""
+        return self.status == STATUS_ACTIVE
+
+    @property
+    def follower_state(self) -> np.ndarray:
+        """(R, 13) follower state view (p m, v m/s, q wxyz, body rates rad/s)."""
+        return self.state[:, FOLLOWER]
+
+    @property
+    def leader_state(self) -> np.ndarray:
+        """(R, 13) leader state view."""
+        return self.state[:, LEADER]
+
+    @property
+    def log(self) -> FlightLog:
+        """Everything logged so far (views, (R, n_logged, ...))."""
+        return FlightLog(self._log[:, : self.n_logged])
+
+    def set_follower_paths(self, paths: np.ndarray, *, runs: np.ndarray | None = None) -> None:
+        """Swap in the follower's packed path(s) for the next `advance` calls.
+
+        Args:
+            paths: (PATH_SIZE,) for all runs, or (R, PATH_SIZE), or (len(runs), PATH_SIZE).
+            runs: Optional run indices (or bool mask) to update; default all.
+        """
+        p = np.asarray(paths, dtype=np.float64)
+        if p.shape[-1:] != (PATH_SIZE,) or p.ndim > 2 or np.isnan(p).any():
+            raise ParameterError("paths", p.shape, f"(..., {PATH_SIZE}) rows without NaN")
+        if runs is None:
+            self.paths[:, FOLLOWER] = p
+        else:
+            self.paths[runs, FOLLOWER] = p
+
+    def stop(self, runs: np.ndarray) -> None:
+        """Mark still-active runs as `STATUS_STOPPED` (e.g. on a time limit).
+
+        Args:
+            runs: Run indices or bool mask.
+        """
+        sel = np.zeros(self.n_runs, dtype=bool)
+        sel[runs] = True
+        self.status[sel & self.active] = STATUS_STOPPED
+
+    def advance(self, n_steps: int) -> FlightLog:
+        """Advance all active runs by ``n_steps`` physics steps.
+
+        Args:
+            n_steps: Physics steps (e.g. 500 for a 1 s re-planning period at 500 Hz).
+
+        Returns:
+            The log rows written by this call (views, (R, n_new, ...)).
+        """
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ParameterError("n_steps", n_steps, "an integer >= 0")
+        n_new = _count_multiples(self.step, n_steps, self.log_period)
+        need = self.n_logged + n_new
+        if need > self._log.shape[1]:
+            grown = np.empty((self.n_runs, max(need, 2 * self._log.shape[1]), N_LOG))
+            grown[:, : self.n_logged] = self._log[:, : self.n_logged]
+            self._log = grown
+        kernel = flight_kernel if self.parallel else flight_kernel_serial
+        kernel(
+            self.state,
+            self.ctrl,
+            self.paths,
+            self.params,
+            self.gains,
+            self.docking_offset,
+            self.status,
+            self.dock_time,
+            self.dock_relvel,
+            self.min_distance,
+            self._log,
+            self.step,
+            n_steps,
+            self.dt,
+            self.control_every,
+            self.leader_mode == "kinematic",
+            self.r_dock,
+            self.divergence_limit,
+            self.n_logged,
+            self.log_period,
+        )
+        start = self.n_logged
+        self.n_logged = need
+        self.step += n_steps
+        return FlightLog(self._log[:, start:need])
