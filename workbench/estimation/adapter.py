@@ -1,0 +1,192 @@
+"""The mission's view of leader estimation: sensor, estimator and hypotheses in one object.
+
+The runner only needs four things per re-plan period: start from the truth at
+``t = 0`` (through the sensor), digest the sensor readings of the period just flown,
+hand out the hypothesis set 𝕃 at the re-plan time, and (for the UI) a particle
+sample.  `Estimator` does that for the three kinds:
+
+* ``exact`` — chosen automatically when both noise σ are 0 (the paper's ideal case,
+  Fig 5/6): the single hypothesis is the true leader state;
+* ``filter`` — the bootstrap particle filter fed with noisy observations;
+* ``paper`` — the paper's evaluation model, shrunk once per re-plan period.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from workbench.estimation.hypotheses import HypothesisParams, hypotheses as top_hypotheses
+from workbench.estimation.observations import observe, observation_times, rng_states
+from workbench.estimation.paper_model import PaperModel, PaperModelParams
+from workbench.estimation.particle_filter import FilterParams, ParticleFilter
+from workbench.rng import STREAM_ESTIMATOR, STREAM_SENSOR
+
+if TYPE_CHECKING:
+    from workbench.mission.flight import FlightLog
+    from workbench.scenario import Scenario
+
+
+@dataclass(frozen=True, eq=False)
+class Hypotheses:
+    """𝕃 at one re-plan time, padded to a fixed width n for batching.
+
+    Attributes:
+        positions, velocities: (R, n, 3) m and m/s, at the re-plan time.
+        weights: (R, n), normalised over the valid slots.
+        valid: (R, n) which slots hold a hypothesis.
+        n_l: (R,) number of hypotheses.
+        ml: (R, 6) maximum-likelihood leader state [position, velocity].
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    weights: np.ndarray
+    valid: np.ndarray
+    n_l: np.ndarray
+    ml: np.ndarray
+
+
+class Estimator:
+    """Sensor + estimator for R runs of one scenario (see module docstring).
+
+    Args:
+        scenario: Supplies the estimator and sensor settings and the leader's line.
+        seeds: One seed per run.
+        parallel: Spread the filter's runs over numba threads.
+    """
+
+    def __init__(self, scenario: "Scenario", seeds: np.ndarray, *, parallel: bool = False) -> None:
+        e = scenario.estimator
+        self.n_runs = int(len(seeds))
+        self.sigma_pos = e.noise
+        self.sigma_vel = e.noise_velocity
+        self.rate = e.sensor_rate
+        self.n_l_max = e.n_l_max
+        self.share = e.weight_share
+        self.kind = "exact" if (e.noise == 0.0 and e.noise_velocity == 0.0) else e.kind
+        self.leader_start = np.tile(np.asarray(scenario.leader.start, dtype=np.float64), (self.n_runs, 1))
+        self.leader_velocity = np.tile(np.asarray(scenario.leader.velocity, dtype=np.float64), (self.n_runs, 1))
+        self.kinematic = scenario.leader.model == "kinematic"
+        self.sensor_rng = rng_states(seeds, STREAM_SENSOR)
+        est_rng = rng_states(seeds, STREAM_ESTIMATOR)
+        self.filter: ParticleFilter | None = None
+        self.paper: PaperModel | None = None
+        if self.kind == "filter":
+            self.filter = ParticleFilter(
+                FilterParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity),
+                est_rng, parallel=bool(parallel),
+            )
+        elif self.kind == "paper":
+            self.paper = PaperModel(
+                PaperModelParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity), est_rng
+            )
+        self._hyp_params = HypothesisParams(share=e.weight_share, n_l_max=e.n_l_max)
+        self.first_observation: np.ndarray | None = None
+        self._truth = np.zeros((self.n_runs, 6))
+        self._t_est = 0.0  # time the estimator's positions refer to, s
+        self._t_seen = 0.0  # last sensor instant digested, s
+
+    # -- the runner's interface --------------------------------------------------------
+    def initialise(self, t: float, truth: np.ndarray) -> None:
+        """Start at time ``t`` from the true leader state (R, 6) through the sensor."""
+        obs = observe(truth[:, None, :3], truth[:, None, 3:], self.sensor_rng,
+                      sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)[:, 0]
+        self.first_observation = obs
+        self._truth = truth.copy()
+        self._t_est = self._t_seen = float(t)
+        if self.filter is not None:
+            self.filter.initialise(obs)
+        elif self.paper is not None:
+            self.paper.initialise(truth)
+
+    def observe_segment(self, log: "FlightLog", *, t_end: float, final_leader: np.ndarray) -> None:
+        """Digest the sensor readings of a flown period (instants in (last, t_end]).
+
+        Args:
+            log: The period's flight-log rows (true leader state at the control rate).
+            t_end: End of the period, s.
+            final_leader: True leader state at ``t_end``, (R, ≥6).
+        """
+        times = observation_times(self._t_seen, t_end, self.rate)
+        truth_end = np.asarray(final_leader[:, :6], dtype=np.float64)
+        if times.size:
+            pos, vel = self._true_leader(log, times, truth_end, t_end)
+            if self.filter is not None:
+                obs = observe(pos, vel, self.sensor_rng, sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)
+                self.filter.update(obs, 1.0 / self.rate)
+                self._t_est = float(times[-1])
+            self._t_seen = float(times[-1])
+        self._truth = truth_end.copy()
+        if self.paper is not None:
+            # the paper's simulated sensor converges once per planning iteration
+            self.paper.update(self._truth, t_end - self._t_est)
+            self._t_est = t_end
+
+    def hypotheses(self, t: float) -> Hypotheses:
+        """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time)."""
+        if self.kind == "exact":
+            truth = self._truth
+            return Hypotheses(
+                positions=truth[:, None, :3].copy(), velocities=truth[:, None, 3:].copy(),
+                weights=np.ones((self.n_runs, 1)), valid=np.ones((self.n_runs, 1), dtype=bool),
+                n_l=np.ones(self.n_runs, dtype=np.int64), ml=truth.copy(),
+            )
+        est = self.filter if self.filter is not None else self.paper
+        hs = top_hypotheses(est, self._hyp_params)
+        dt = t - self._t_est
+        pos = hs.positions + hs.velocities * dt
+        ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
+        return Hypotheses(
+            positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid, n_l=hs.n_l, ml=ml,
+        )
+
+    def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Up to ``k`` particles of run 0 at the estimator's time: positions (k, 3), weights (k,)."""
+        if self.kind == "exact":
+            return self._truth[:1, :3].copy(), np.ones(1)
+        est = self.filter if self.filter is not None else self.paper
+        parts = np.asarray(est.particles[0])
+        w = np.asarray(est.weights[0])
+        if hasattr(est, "count"):
+            n = int(np.asarray(est.count)[0])
+            parts, w = parts[:n], w[:n]
+        step = max(1, len(parts) // k)
+        sel = slice(0, step * k, step)
+        ws = w[sel]
+        total = ws.sum()
+        return parts[sel, :3].copy(), (ws / total if total > 0 else np.full(len(ws), 1.0 / max(len(ws), 1)))
+
+    # -- helpers -------------------------------------------------------------------------
+    def _true_leader(
+        self, log: "FlightLog", times: np.ndarray, truth_end: np.ndarray, t_end: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """True leader position/velocity at sensor instants, (R, K, 3) each."""
+        if self.kinematic:
+            pos = self.leader_start[:, None, :] + self.leader_velocity[:, None, :] * times[None, :, None]
+            vel = np.broadcast_to(self.leader_velocity[:, None, :], pos.shape).copy()
+            return pos, vel
+        log_t = log.time[0] if log.time.shape[1] else np.zeros(0)
+        pos = np.empty((self.n_runs, times.size, 3))
+        vel = np.empty((self.n_runs, times.size, 3))
+        for j, tj in enumerate(times):
+            if abs(tj - t_end) < 1e-9 or log_t.size == 0:
+                pos[:, j], vel[:, j] = truth_end[:, :3], truth_end[:, 3:6]
+                continue
+            row = int(np.argmin(np.abs(log_t - tj)))
+            pos[:, j] = log.leader_p[:, row]
+            vel[:, j] = log.leader_v[:, row]
+        # rows of runs that already ended are NaN; their estimate no longer matters
+        line_p = self.leader_start[:, None, :] + self.leader_velocity[:, None, :] * times[None, :, None]
+        bad = ~np.isfinite(pos).all(axis=2) | ~np.isfinite(vel).all(axis=2)
+        pos[bad] = line_p[bad]
+        vel[bad] = np.broadcast_to(self.leader_velocity[:, None, :], pos.shape)[bad]
+        return pos, vel
+
+
+def make_estimator(scenario: "Scenario", seeds: np.ndarray, *, parallel: bool | str = "auto") -> Estimator:
+    """An `Estimator` for R runs (threads only pay off for larger batches)."""
+    par = (len(seeds) >= 16) if parallel == "auto" else bool(parallel)
+    return Estimator(scenario, np.asarray(seeds), parallel=par)

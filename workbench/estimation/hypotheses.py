@@ -1,0 +1,302 @@
+"""The planner's hypothesis set 𝕃 (SPEC §3, paper §III-C), fixed-shape for batching.
+
+𝕃 is the ``n_L`` highest-weight hypotheses, ``n_L`` the smallest number of them
+holding ``share`` of the total weight (default 0.9), capped at ``n_L_max``
+(default 50), at least 1.
+
+What a "hypothesis" and its weight are (the ranking rule):
+
+* **Paper model** — each particle is a hypothesis with its closeness weight; the
+  set shrinks by construction, so ``n_L`` does too.
+* **Particle filter** — its particles cannot be ranked one by one: right after a
+  resampling they all weigh 1/N, and any rule that only compares particles with
+  each other (weights, kernel density, likelihood against the latest
+  observation) is scale-free, so the top-share count would stay at the cap
+  however tight the estimate became.  What should shrink is the number of
+  *distinct places the leader may be* at the resolution the planner cares
+  about.  So particles are merged into cells of size ``resolution`` (default
+  0.25 m, SPEC's docking radius is 0.15 m) on their *projected* position
+  ``L + V · horizon`` (default horizon 2 s: the docking point lies ahead, so a
+  velocity error counts as much as a position error).  A cell's weight is the
+  posterior mass of its particles (a histogram density estimate) and its
+  hypothesis is their weighted mean ``(L, V)``.  Cells are centred on the
+  weighted mean, so a set tighter than one cell gives ``n_L = 1``, not a split
+  across a cell boundary.  A broad posterior occupies many light cells
+  (``n_L`` at the cap); as it contracts, mass gathers in few cells and ``n_L``
+  drops.
+
+The maximum-likelihood hypothesis is the estimator's own (`max_likelihood`).
+Unused slots (index ≥ ``n_L``) repeat the top hypothesis with weight 0 and
+``valid = False``, so vectorised planners never see NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numba import njit
+
+from workbench.errors import ParameterError
+from workbench.estimation.observations import _require_in, _require_int, _require_nonneg_finite
+
+__all__ = ["Estimator", "HypothesisParams", "Hypotheses", "hypotheses", "select_hypotheses"]
+
+_CELL_LIMIT = (1 << 20) - 1  # cell indices are clamped to ±this (21 bits each in the key)
+
+
+class Estimator(Protocol):
+    """What `hypotheses` needs from an estimator (`ParticleFilter`, `PaperModel`)."""
+
+    default_resolution: float
+
+    @property
+    def particles(self) -> np.ndarray: ...  # (R, N, 6)
+
+    @property
+    def weights(self) -> np.ndarray: ...  # (R, N), rows sum to 1
+
+    @property
+    def count(self) -> np.ndarray: ...  # (R,)
+
+    def max_likelihood(self) -> np.ndarray: ...  # (R, 6)
+
+
+@dataclass(frozen=True)
+class HypothesisParams:
+    """How 𝕃 is built.
+
+    Args:
+        share: Share of the total weight 𝕃 must hold, in (0, 1].
+        n_l_max: Cap on ``n_L`` (and the arrays' slot count).
+        resolution: Cell size for merging particles, m; 0 = no merging (one
+            hypothesis per particle); ``None`` = the estimator's default
+            (0.25 m for the filter, 0 for the paper model).
+        horizon: Look-ahead for the merging cells, s: particles are binned on
+            ``L + V · horizon``.
+    """
+
+    share: float = 0.9
+    n_l_max: int = 50
+    resolution: float | None = None
+    horizon: float = 2.0
+
+    def __post_init__(self) -> None:
+        _require_in("share", self.share, 0.0, 1.0, lo_open=True, hi_open=False)
+        _require_int("n_l_max", self.n_l_max, 1, 100_000)
+        if self.resolution is not None:
+            _require_nonneg_finite("resolution", self.resolution)
+        _require_nonneg_finite("horizon", self.horizon)
+
+
+@dataclass(frozen=True, eq=False)
+class Hypotheses:
+    """The set 𝕃 for ``R`` runs, in ``n_l_max`` fixed slots (best first).
+
+    Args:
+        positions: ``(R, n_l_max, 3)`` leader position of each hypothesis at the
+            estimator's current time, m.
+        velocities: ``(R, n_l_max, 3)`` leader velocity, m/s.
+        weights: ``(R, n_l_max)`` normalised over the ``n_L`` kept (0 elsewhere).
+        valid: ``(R, n_l_max)`` bool, True for the first ``n_L`` slots.
+        n_l: ``(R,)`` int, the number of hypotheses ``n_L``.
+        ml_position: ``(R, 3)`` maximum-likelihood leader position, m.
+        ml_velocity: ``(R, 3)`` maximum-likelihood leader velocity, m/s.
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    weights: np.ndarray
+    valid: np.ndarray
+    n_l: np.ndarray
+    ml_position: np.ndarray
+    ml_velocity: np.ndarray
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs R."""
+        return self.positions.shape[0]
+
+
+@njit(cache=True)
+def _hypotheses_kernel(
+    p: np.ndarray, w: np.ndarray, count: np.ndarray, share: float, resolution: float, horizon: float,
+    out_pos: np.ndarray, out_vel: np.ndarray, out_w: np.ndarray, out_valid: np.ndarray, out_n: np.ndarray,
+) -> None:
+    """Merge particles into cells (if ``resolution > 0``), rank, and cut at ``share``."""
+    n_runs, _, cap = p.shape
+    k_max = out_w.shape[1]
+    size = 1
+    while size < 2 * cap:
+        size *= 2
+    table_key = np.empty(size, dtype=np.int64)
+    table_val = np.empty(size, dtype=np.int64)
+    cw = np.empty(cap)
+    cs = np.empty((cap, 6))
+    top_w = np.empty(k_max)
+    top_i = np.empty(k_max, dtype=np.int64)
+    for r in range(n_runs):
+        n = count[r]
+        total = 0.0
+        for i in range(n):
+            total += w[r, i]
+        n_cells = 0
+        if resolution > 0.0 and n > 1:
+            # centre the cell grid on the weighted mean projected position
+            c = np.zeros(3)
+            for i in range(n):
+                for a in range(3):
+                    c[a] += w[r, i] * (p[r, a, i] + p[r, 3 + a, i] * horizon)
+            for a in range(3):
+                c[a] = c[a] / total if total > 0.0 else p[r, a, 0] + p[r, 3 + a, 0] * horizon
+            for j in range(size):
+                table_key[j] = -1
+            for i in range(n):
+                key = 0
+                for a in range(3):
+                    q = (p[r, a, i] + p[r, 3 + a, i] * horizon - c[a]) / resolution
+                    q = np.floor(q + 0.5)
+                    if q > _CELL_LIMIT:
+                        q = _CELL_LIMIT
+                    elif q < -_CELL_LIMIT:
+                        q = -_CELL_LIMIT
+                    key = (key << 21) | (int(q) + _CELL_LIMIT)
+                # open addressing with a multiplicative hash (keys are < 2^63)
+                slot = ((key * 0x9E3779B97F4A7C1) >> 17) & (size - 1)
+                while table_key[slot] != -1 and table_key[slot] != key:
+                    slot = (slot + 1) & (size - 1)
+                if table_key[slot] == -1:
+                    table_key[slot] = key
+                    table_val[slot] = n_cells
+                    cw[n_cells] = 0.0
+                    for k in range(6):
+                        cs[n_cells, k] = 0.0
+                    n_cells += 1
+                cid = table_val[slot]
+                wi = w[r, i]
+                cw[cid] += wi
+                for k in range(6):
+                    cs[cid, k] += wi * p[r, k, i]
+        else:
+            for i in range(n):
+                cw[i] = w[r, i]
+                for k in range(6):
+                    cs[i, k] = w[r, i] * p[r, k, i]
+            n_cells = n
+        # top-k cells by weight, descending; ties keep the earlier cell first
+        filled = 0
+        for cid in range(n_cells):
+            x = cw[cid]
+            if filled < k_max:
+                j = filled
+                filled += 1
+            elif x > top_w[k_max - 1]:
+                j = k_max - 1
+            else:
+                continue
+            while j > 0 and x > top_w[j - 1]:
+                top_w[j] = top_w[j - 1]
+                top_i[j] = top_i[j - 1]
+                j -= 1
+            top_w[j] = x
+            top_i[j] = cid
+        # n_L: the fewest top cells holding `share` of the total weight
+        target = share * total * (1.0 - 1e-12)
+        run = 0.0
+        n_l = filled
+        for j in range(filled):
+            run += top_w[j]
+            if run >= target:
+                n_l = j + 1
+                break
+        kept = 0.0
+        for j in range(n_l):
+            kept += top_w[j]
+        for j in range(k_max):
+            cid = top_i[j if j < n_l else 0]
+            cwj = cw[cid]
+            for a in range(3):
+                if cwj > 0.0:
+                    out_pos[r, j, a] = cs[cid, a] / cwj
+                    out_vel[r, j, a] = cs[cid, 3 + a] / cwj
+                else:  # a weightless cell: fall back to one of its particles' means
+                    out_pos[r, j, a] = p[r, a, 0]
+                    out_vel[r, j, a] = p[r, 3 + a, 0]
+            if j < n_l:
+                out_w[r, j] = top_w[j] / kept if kept > 0.0 else 1.0 / n_l
+                out_valid[r, j] = True
+            else:
+                out_w[r, j] = 0.0
+                out_valid[r, j] = False
+        out_n[r] = n_l
+
+
+def select_hypotheses(
+    particles: np.ndarray,
+    weights: np.ndarray,
+    count: np.ndarray | None = None,
+    *,
+    ml: np.ndarray | None = None,
+    share: float = 0.9,
+    n_l_max: int = 50,
+    resolution: float = 0.0,
+    horizon: float = 2.0,
+) -> Hypotheses:
+    """Build 𝕃 from any weighted particle set.
+
+    Args:
+        particles: ``(R, N, 6)`` position (m) and velocity (m/s).
+        weights: ``(R, N)`` non-negative weights (need not be normalised).
+        count: ``(R,)`` valid particles per run (the first ``count[r]``); default N.
+        ml: ``(R, 6)`` maximum-likelihood state; default the highest-weight particle.
+        share: Weight share 𝕃 must hold, in (0, 1].
+        n_l_max: Cap on ``n_L``.
+        resolution: Merging cell size, m (0 = one hypothesis per particle).
+        horizon: Look-ahead of the merging cells, s.
+
+    Returns:
+        The `Hypotheses`.
+    """
+    prm = HypothesisParams(share=share, n_l_max=n_l_max, resolution=resolution, horizon=horizon)
+    parts = np.asarray(particles, dtype=np.float64)
+    if parts.ndim != 3 or parts.shape[2] != 6:
+        raise ParameterError("particles", parts.shape, "shape (R, N, 6)")
+    n_runs, n = parts.shape[0], parts.shape[1]
+    # the estimators expose (R, N, 6) views of (R, 6, N) arrays: this is then no copy
+    soa = np.ascontiguousarray(parts.transpose(0, 2, 1))
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if w.shape != (n_runs, n) or not np.all(np.isfinite(w)) or np.any(w < 0.0):
+        raise ParameterError("weights", w.shape, f"finite and >= 0, shape ({n_runs}, {n})")
+    cnt = np.full(n_runs, n, dtype=np.int64) if count is None else np.ascontiguousarray(count, dtype=np.int64)
+    if cnt.shape != (n_runs,) or np.any(cnt < 1) or np.any(cnt > n):
+        raise ParameterError("count", cnt, f"shape ({n_runs},), each in [1, {n}]")
+    k = prm.n_l_max
+    pos = np.empty((n_runs, k, 3))
+    vel = np.empty((n_runs, k, 3))
+    wout = np.empty((n_runs, k))
+    valid = np.empty((n_runs, k), dtype=np.bool_)
+    n_l = np.empty(n_runs, dtype=np.int64)
+    _hypotheses_kernel(soa, w, cnt, prm.share, float(resolution), prm.horizon, pos, vel, wout, valid, n_l)
+    if ml is None:
+        masked = np.where(np.arange(n)[None, :] < cnt[:, None], w, -1.0)
+        ml = parts[np.arange(n_runs), np.argmax(masked, axis=1)]
+    ml = np.asarray(ml, dtype=np.float64)
+    if ml.shape != (n_runs, 6):
+        raise ParameterError("ml", ml.shape, f"shape ({n_runs}, 6)")
+    return Hypotheses(pos, vel, wout, valid, n_l, ml[:, :3].copy(), ml[:, 3:].copy())
+
+
+def hypotheses(estimator: Estimator, params: HypothesisParams | None = None) -> Hypotheses:
+    """𝕃 of a `ParticleFilter` or `PaperModel` (see the module docstring for the ranking).
+
+    Args:
+        estimator: The estimator, after `initialise`.
+        params: Settings; ``None`` = defaults.
+    """
+    prm = HypothesisParams() if params is None else params
+    res = estimator.default_resolution if prm.resolution is None else prm.resolution
+    return select_hypotheses(
+        estimator.particles, estimator.weights, estimator.count, ml=estimator.max_likelihood(),
+        share=prm.share, n_l_max=prm.n_l_max, resolution=res, horizon=prm.horizon,
+    )

@@ -1,0 +1,248 @@
+"""The ``paper`` estimator: the paper's evaluation model of leader uncertainty (§IV).
+
+"The uncertainty in the leader's state is captured using n_L particles, drawn from
+a uniform distribution centred around the true state … We mimic the decrease in
+this uncertainty at each planning iteration by a weighted sub-sampling of the set
+of particles."  This module makes that concrete:
+
+* **Initial set.** ``N`` particles uniform in the box
+  ``truth ± box_scale · σ`` per axis (position σ_pos, velocity σ_vel).  The default
+  ``box_scale = √3`` gives the set the sensor's standard deviation σ per axis.
+* **Weights.** Closeness to the true state at the current time,
+  ``w ∝ exp(−½ Σ_d ((x_d − x*_d) / (weight_scale σ_d))²)`` — the likelihood a
+  perfect sensor would give.  An axis with σ = 0 does not enter the weights.
+* **Each planning iteration** (`PaperModel.update`): every particle moves with
+  its own velocity (``L += V dt``), weights are recomputed against the truth,
+  and ``max(min_particles, ⌊keep_fraction · n⌋)`` particles are kept, sampled
+  without replacement with probability ∝ weight (Gumbel-top-k, equivalent to
+  successive weighted draws).  The set therefore shrinks geometrically towards
+  the truth, and so does the top-``n_L`` set built from it.
+
+All randomness comes from the per-run `workbench.rng` streams.  Particles are
+stored as ``(R, 6, N)``; entries past ``count[r]`` are unused (weight 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from workbench.errors import ParameterError, require_positive_finite
+from workbench.estimation.observations import _as_rng, _require_in, _require_int, _require_nonneg_finite
+from workbench.rng import uniform
+
+__all__ = ["PaperModel", "PaperModelParams"]
+
+_TINY_U = 0.5 / 9007199254740992.0  # half of 2^-53: keeps u strictly inside (0, 1)
+_NEG_BIG = -1.0e300  # log-weight of an unused slot
+
+
+@dataclass(frozen=True)
+class PaperModelParams:
+    """Settings of the paper's evaluation model.
+
+    Args:
+        n_particles: Initial particles per run, N.
+        sigma_pos: Position uncertainty σ per axis, m (0 = exact position).
+        sigma_vel: Velocity uncertainty σ per axis, m/s (0 = exact velocity).
+        box_scale: Box half-width as a multiple of σ (√3: the set's std is σ).
+        weight_scale: Width of the closeness weights as a multiple of σ.
+        keep_fraction: Share of the particles kept at each planning iteration.
+        min_particles: The set never shrinks below this many particles.
+    """
+
+    n_particles: int = 200
+    sigma_pos: float = 0.5
+    sigma_vel: float = 0.2
+    box_scale: float = math.sqrt(3.0)
+    weight_scale: float = 1.0
+    keep_fraction: float = 0.7
+    min_particles: int = 1
+
+    def __post_init__(self) -> None:
+        _require_int("n_particles", self.n_particles, 1, 10_000_000)
+        _require_nonneg_finite("sigma_pos", self.sigma_pos)
+        _require_nonneg_finite("sigma_vel", self.sigma_vel)
+        require_positive_finite("box_scale", self.box_scale)
+        require_positive_finite("weight_scale", self.weight_scale)
+        _require_in("keep_fraction", self.keep_fraction, 0.0, 1.0, lo_open=True, hi_open=False)
+        _require_int("min_particles", self.min_particles, 1, self.n_particles)
+
+
+@njit(cache=True)
+def _log_closeness(p: np.ndarray, r: int, n: int, truth: np.ndarray, inv_sig: np.ndarray, lw: np.ndarray) -> None:
+    """``lw[r, i] = −½ Σ_d ((x_d − x*_d) inv_sig_d)²`` for the first ``n`` particles."""
+    for i in range(n):
+        q = 0.0
+        for k in range(6):
+            e = (p[r, k, i] - truth[r, k]) * inv_sig[k]
+            q += e * e
+        lw[r, i] = -0.5 * q
+    for i in range(n, lw.shape[1]):
+        lw[r, i] = _NEG_BIG
+
+
+@njit(cache=True)
+def _paper_init_kernel(
+    p: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, truth: np.ndarray,
+    half: np.ndarray, inv_sig: np.ndarray,
+) -> None:
+    """Uniform box around the truth (6 uniforms per particle, in axis order)."""
+    n_runs, _, n = p.shape
+    for r in range(n_runs):
+        for i in range(n):
+            for k in range(6):
+                p[r, k, i] = truth[r, k] + half[k] * (2.0 * uniform(rng, r) - 1.0)
+        count[r] = n
+        _log_closeness(p, r, n, truth, inv_sig, lw)
+
+
+@njit(cache=True)
+def _paper_update_kernel(
+    p: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, truth: np.ndarray,
+    dt: float, inv_sig: np.ndarray, keep: float, min_keep: int,
+) -> None:
+    """Propagate, re-weight against the truth, keep a weighted sample without replacement."""
+    n_runs, _, cap = p.shape
+    keys = np.empty(cap)
+    for r in range(n_runs):
+        n = count[r]
+        for i in range(n):
+            for k in range(3):
+                p[r, k, i] += p[r, 3 + k, i] * dt
+        _log_closeness(p, r, n, truth, inv_sig, lw)
+        m = max(min_keep, int(math.floor(keep * n + 1e-9)))
+        if m >= n:
+            continue
+        # Gumbel-top-k: the m largest log w + Gumbel noise are a weighted sample
+        # without replacement (Efraimidis–Spirakis), one uniform per particle
+        for i in range(n):
+            u = uniform(rng, r) + _TINY_U
+            keys[i] = lw[r, i] - math.log(-math.log(u))
+        order = np.argsort(-keys[:n], kind="mergesort")
+        kept = np.sort(order[:m])  # keep the survivors in their original order
+        for j in range(m):
+            src = kept[j]
+            for k in range(6):
+                p[r, k, j] = p[r, k, src]
+            lw[r, j] = lw[r, src]
+        for j in range(m, n):
+            for k in range(6):
+                p[r, k, j] = 0.0
+            lw[r, j] = _NEG_BIG
+        count[r] = m
+
+
+class PaperModel:
+    """The paper's simulated converging sensor, batched over ``R`` runs.
+
+    Args:
+        params: Model settings.
+        rng: Per-run rng states, ``(R,)`` uint64 (copied; see `rng`).
+    """
+
+    default_resolution: float = 0.0
+    """Particles are not merged into cells: their weights already differ."""
+
+    def __init__(self, params: PaperModelParams, rng: np.ndarray) -> None:
+        if not isinstance(params, PaperModelParams):
+            raise ParameterError("params", type(params).__name__, "a PaperModelParams")
+        self.params = params
+        self.rng = _as_rng(np.array(rng, copy=True) if isinstance(rng, np.ndarray) else rng)
+        r, n = self.rng.shape[0], params.n_particles
+        self._p = np.zeros((r, 6, n))
+        self._lw = np.full((r, n), _NEG_BIG)
+        self._count = np.zeros(r, dtype=np.int64)
+        sig = np.array([params.sigma_pos] * 3 + [params.sigma_vel] * 3)
+        self._half = params.box_scale * sig
+        width = params.weight_scale * sig
+        self._inv_sig = np.where(width > 0.0, 1.0 / np.where(width > 0.0, width, 1.0), 0.0)
+        self.time = 0.0
+        """Time since `initialise`, s."""
+        self.iterations = 0
+        """Planning iterations (calls to `update`) so far."""
+        self.initialised = False
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs R."""
+        return self._p.shape[0]
+
+    @property
+    def capacity(self) -> int:
+        """Initial particles per run N (the arrays' second axis)."""
+        return self._p.shape[2]
+
+    @property
+    def count(self) -> np.ndarray:
+        """Particles still in each run's set, ``(R,)``; valid entries come first."""
+        return self._count.copy()
+
+    @property
+    def particles(self) -> np.ndarray:
+        """Particles ``(R, N, 6)``: position now (m) and velocity (m/s); read-only view."""
+        v = self._p.transpose(0, 2, 1)
+        v.flags.writeable = False
+        return v
+
+    @property
+    def valid(self) -> np.ndarray:
+        """``(R, N)`` mask of the entries in use."""
+        return np.arange(self.capacity)[None, :] < self._count[:, None]
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Normalised closeness weights ``(R, N)`` (0 for unused entries)."""
+        w = np.exp(self._lw - self._lw.max(axis=1, keepdims=True))
+        w[~self.valid] = 0.0
+        return w / w.sum(axis=1, keepdims=True)
+
+    def _truth(self, true_state: np.ndarray) -> np.ndarray:
+        t = np.ascontiguousarray(true_state, dtype=np.float64)
+        if t.shape != (self.n_runs, 6) or not np.all(np.isfinite(t)):
+            raise ParameterError("true_state", t.shape, f"finite, shape ({self.n_runs}, 6)")
+        return t
+
+    def initialise(self, true_state: np.ndarray) -> None:
+        """Draw the initial set around the true leader state.
+
+        Args:
+            true_state: ``(R, 6)`` true position (m) and velocity (m/s) now.
+        """
+        _paper_init_kernel(self._p, self._lw, self._count, self.rng, self._truth(true_state),
+                           self._half, self._inv_sig)
+        self.time = 0.0
+        self.iterations = 0
+        self.initialised = True
+
+    def update(self, true_state: np.ndarray, dt: float) -> None:
+        """One planning iteration: move the set by ``dt``, re-weight, shrink it.
+
+        Args:
+            true_state: ``(R, 6)`` true position (m) and velocity (m/s) at the new time.
+            dt: Time since the previous iteration, s (0 allowed: shrink in place).
+        """
+        if not self.initialised:
+            raise ParameterError("paper model", "not initialised", "initialise(true_state) called before update")
+        dt = _require_nonneg_finite("dt", dt)
+        prm = self.params
+        _paper_update_kernel(self._p, self._lw, self._count, self.rng, self._truth(true_state), dt,
+                             self._inv_sig, prm.keep_fraction, prm.min_particles)
+        self.time += dt
+        self.iterations += 1
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Weighted mean ``(R, 6)`` and covariance ``(R, 6, 6)`` of the set (m, m/s)."""
+        w = self.weights
+        mean = np.einsum("rn,rkn->rk", w, self._p)
+        dev = self._p - mean[:, :, None]
+        cov = np.einsum("rn,rkn,rln->rkl", w, dev, dev)
+        return mean, cov
+
+    def max_likelihood(self) -> np.ndarray:
+        """The highest-weight particle (closest to the truth), ``(R, 6)``."""
+        idx = np.argmax(self._lw, axis=1)
+        return self._p[np.arange(self.n_runs), :, idx].copy()

@@ -1,0 +1,135 @@
+"""Mission metrics (SPEC §7), computed from a flight log and the plans that were in force.
+
+The flown snap comes from the simulated acceleration (a function of the state, logged
+at the control rate), differentiated twice by a Savitzky–Golay filter: a local cubic
+fit over ``SNAP_WINDOW_S`` is the "light low-pass", and it never differentiates
+positions.  The reference snap is the smooth-part snap of the plan in force at each
+instant, evaluated in closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from workbench.planning.reference import I_C, I_SQRTQ, I_T0, I_TI, S_UHAT
+
+SNAP_WINDOW_S = 0.3
+"""Savitzky–Golay window for the flown snap, s (15 samples at 50 Hz)."""
+
+
+def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
+    """``|d²a_xy/dt²|`` of a flown acceleration trace, m/s⁴.
+
+    Args:
+        time: Uniform sample times, s, (n,).
+        accel: Flown acceleration, m/s², (n, 3).
+    """
+    n = time.shape[0]
+    if n < 5:
+        return np.zeros(n)
+    dt = float(time[1] - time[0])
+    win = max(5, int(round(SNAP_WINDOW_S / dt)) | 1)
+    if win > n:
+        win = n if n % 2 == 1 else n - 1
+    poly = min(3, win - 1)
+    d2 = savgol_filter(accel[:, :2], win, poly, deriv=2, delta=dt, axis=0, mode="interp")
+    return np.linalg.norm(d2, axis=1)
+
+
+def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarray) -> np.ndarray:
+    """Smooth-part ``|snap_xy|`` of the plan in force at each time, m/s⁴.
+
+    Args:
+        time: Sample times, s, (n,).
+        path_times: Times each path took effect, s, ascending, (P,).
+        paths: Packed paths, (P, PATH_SIZE).
+    """
+    idx = np.searchsorted(path_times, time, side="right") - 1
+    idx = np.clip(idx, 0, len(path_times) - 1)
+    p = paths[idx]
+    t_rel = time - p[:, I_T0]
+    t_i = p[:, I_TI]
+    sq = p[:, I_SQRTQ]
+    in1 = (t_rel >= 0.0) & (t_rel < t_i)
+    # snap = q² u with |u| = c sinh(√q (t_i − t)); phase 2 and after have none
+    mag = p[:, I_C] * sq**4 * np.sinh(sq * np.maximum(t_i - t_rel, 0.0))
+    uh_xy = np.linalg.norm(p[:, S_UHAT][:, :2], axis=1)
+    return np.where(in1, mag * uh_xy, 0.0)
+
+
+def run_metrics(
+    *,
+    time: np.ndarray,
+    follower_v: np.ndarray,
+    follower_a: np.ndarray,
+    tilt: np.ndarray,
+    path_times: np.ndarray,
+    paths: np.ndarray,
+    docked: bool,
+    dock_time: float,
+    min_distance: float,
+    contact_speed: float,
+    replans: int,
+    commit_time: float,
+    status: str,
+) -> dict[str, float | int | bool | str | None]:
+    """The metrics of one mission (SPEC §7); NaN-free: missing values are None.
+
+    Args:
+        time: Log times while the run flew, s, (n,).
+        follower_v, follower_a: Flown velocity (m/s) and acceleration (m/s²), (n, 3).
+        tilt: Flown tilt, rad, (n,).
+        path_times, paths: The follower's plans and when each took effect.
+        docked: Whether the follower docked.
+        dock_time: When, s (NaN if not).
+        min_distance: Closest approach to the docking point, m.
+        contact_speed: Relative speed at docking, m/s (NaN if not docked).
+        replans: Number of re-plans that produced a new path.
+        commit_time: When the greedy strategy committed, s (NaN if never).
+        status: How the mission ended.
+    """
+    snap_flown = flown_snap_xy(time, follower_a)
+    snap_ref = reference_snap_xy(time, path_times, paths)
+
+    def opt(x: float) -> float | None:
+        return None if not math.isfinite(x) else float(x)
+
+    return {
+        "docked": bool(docked),
+        "status": status,
+        "time_to_dock": opt(dock_time) if docked else None,
+        "miss_distance": float(min_distance),
+        "contact_speed": opt(contact_speed) if docked else None,
+        "peak_speed": float(np.max(np.linalg.norm(follower_v, axis=1))) if len(time) else 0.0,
+        "peak_accel": float(np.max(np.linalg.norm(follower_a, axis=1))) if len(time) else 0.0,
+        "peak_tilt_deg": math.degrees(float(np.max(tilt))) if len(time) else 0.0,
+        "snap_xy_flown": float(np.mean(snap_flown)) if len(time) else 0.0,
+        "snap_xy_reference": float(np.mean(snap_ref)) if len(time) else 0.0,
+        "replans": int(replans),
+        "commit_time": opt(commit_time),
+        "flight_time": float(time[-1] - time[0]) if len(time) > 1 else 0.0,
+    }
+
+
+METRIC_KEYS = (
+    "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed", "peak_accel",
+    "peak_tilt_deg", "snap_xy_flown", "snap_xy_reference", "replans", "commit_time",
+)
+
+
+def summarise(missions: list[dict]) -> dict[str, float | int | None]:
+    """Success rate and mean/median of every numeric metric over missions."""
+    out: dict[str, float | int | None] = {"missions": len(missions)}
+    if not missions:
+        return out
+    out["success_rate"] = float(np.mean([m["docked"] for m in missions]))
+    for key in METRIC_KEYS:
+        if key == "docked":
+            continue
+        vals = [m[key] for m in missions if m.get(key) is not None]
+        out[f"{key}_mean"] = float(np.mean(vals)) if vals else None
+        out[f"{key}_median"] = float(np.median(vals)) if vals else None
+    return out
