@@ -1,0 +1,83 @@
+"""Scenario files: defaults, round trip, overrides and every bad-input path."""
+
+from __future__ import annotations
+
+import pytest
+
+from workbench.scenario import Scenario, ScenarioError, list_presets, parse_value, resolve_preset
+
+
+def test_empty_file_is_the_default_scenario() -> None:
+    assert Scenario.from_toml("") == Scenario()
+
+
+@pytest.mark.parametrize("path", list_presets(), ids=lambda p: p.stem)
+def test_presets_load_and_round_trip(path) -> None:
+    s = Scenario.load(path)
+    assert s.name == path.stem
+    assert Scenario.from_toml(s.to_toml()) == s
+
+
+def test_paper_presets_exist_with_the_papers_values() -> None:
+    names = {p.stem for p in list_presets()}
+    for needed in ["default", "paper_fig5_ideal", "paper_fig7_replanning", "paper_fig8_selection",
+                   *[f"paper_fig6_speed_{v}" for v in range(1, 6)]]:
+        assert needed in names
+    for v in range(1, 6):
+        s = Scenario.load(f"paper_fig6_speed_{v}")
+        assert abs(s.leader.velocity[0] - v) < 1e-12
+        assert (s.planner.w1, s.planner.w2, s.planner.r_s) == (1.5, 1.8, 1.5)
+    starts = {Scenario.load(f"paper_fig6_speed_{v}").follower.start for v in range(1, 6)}
+    assert len(starts) == 5
+    s7 = Scenario.load("paper_fig7_replanning")
+    assert (s7.estimator.n_min, s7.estimator.d_thresh, s7.mission.replan_period) == (5, 2.0, 1.0)
+
+
+def test_overrides_apply_and_validate() -> None:
+    s = Scenario().with_overrides(["planner.w1=2.5", "planner.approach=behind", "leader.velocity=[3, 0, 1]",
+                                   "mission.strategy=naive", "estimator.kind=paper"])
+    assert s.planner.w1 == 2.5 and s.planner.approach == "behind"
+    assert s.leader.velocity == (3.0, 0.0, 1.0) and s.mission.strategy == "naive"
+    assert Scenario.from_toml(s.to_toml()) == s
+
+
+@pytest.mark.parametrize(
+    "override, key, allowed",
+    [
+        ("planner.w1=0", "planner.w1", "> 0"),
+        ("planner.w2=-1", "planner.w2", "> 0"),
+        ("planner.r_s=nan", "planner.r_s", "> 0"),
+        ("planner.nope=1", "planner.nope", "known key"),
+        ("nosection.w1=1", "nosection", "known section"),
+        ("estimator.particles=2.5", "estimator.particles", "integer"),
+        ("estimator.kind=kalman", "estimator.kind", "'filter'"),
+        ("mission.strategy=random", "mission.strategy", "'greedy'"),
+        ("leader.start=[1, 2]", "leader.start", "3 finite numbers"),
+        ("planner.approach=[0, 0, 0]", "planner.approach", "non-zero"),
+        ("mission.control_rate=60", "mission.control_rate", "divisor"),
+        ("mission.replan_period=1.0013", "mission.replan_period", "multiple"),
+        ("planner.drop_infeasible=1", "planner.drop_infeasible", "true or false"),
+        ("estimator.n_l_max=5000", "estimator.n_l_max", "≤ estimator.particles"),
+        ("w1=3", "--set", "section.key=value"),
+    ],
+)
+def test_bad_values_name_key_value_and_range(override: str, key: str, allowed: str) -> None:
+    with pytest.raises(ScenarioError) as err:
+        Scenario().with_overrides([override])
+    assert err.value.name == key
+    assert allowed in err.value.allowed
+    assert key in str(err.value)
+
+
+def test_bad_toml_and_bad_preset_name() -> None:
+    with pytest.raises(ScenarioError, match="valid TOML"):
+        Scenario.from_toml("[planner\nw1 = ")
+    with pytest.raises(ScenarioError, match="shipped preset"):
+        resolve_preset("no_such_preset")
+    with pytest.raises(ScenarioError, match="known key"):
+        Scenario.from_toml("[planner]\nw3 = 1\n")
+
+
+def test_parse_value() -> None:
+    assert parse_value("1.5") == 1.5 and parse_value("true") is True
+    assert parse_value("[1, 2, 3]") == [1, 2, 3] and parse_value("greedy") == "greedy"
