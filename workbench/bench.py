@@ -45,13 +45,207 @@ def bench_planner(quick: bool) -> dict:
     return {"planner_hyp_per_s": out}
 
 
+def bench_mission(quick: bool) -> dict:
+    """One 20 s mission (defaults: 500 Hz physics, 50 Hz control, 1 Hz re-plan, 50
+    hypotheses, 2000 particles) and batched Monte Carlo throughput on all cores."""
+    from workbench.mission import run_missions
+    from workbench.scenario import Scenario
+
+    # a docking radius of 1 mm keeps the follower flying (riding the docking point) for
+    # the whole 20 s, so the figure is for a full-length flight
+    full = Scenario().with_overrides(["mission.time_limit=20", "mission.r_dock=0.001"])
+    one = _best_time(lambda: run_missions(full), 2 if quick else 7)
+    n = 32 if quick else 400
+    mc = Scenario().with_overrides(["mission.time_limit=20"])
+    seeds = np.arange(n)
+    batch = _best_time(lambda: run_missions(mc, seeds), 1 if quick else 2)
+    return {"mission_ms": one * 1e3, "missions_per_s": n / batch}
+
+
+# --- UI latency (SPEC §11): the workbench's own section -----------------------------------
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+]
+
+VISIBLE_PROBE_JS = """
+() => {
+  if (window.__probe) return;
+  const canvases = [...document.querySelectorAll('canvas')];
+  const canvas = canvases.sort((a, b) => b.width * b.height - a.width * a.height)[0];
+  const W = 256, H = 160;
+  const small = document.createElement('canvas'); small.width = W; small.height = H;
+  const ctx = small.getContext('2d', {willReadFrequently: true});
+  const st = window.__probe = {frames: 0, sig: 0, base: null, t0: null, hit: null};
+  function signature() {
+    ctx.clearRect(0, 0, W, H);
+    ctx.drawImage(canvas, 0, 0, W, H);
+    const d = ctx.getImageData(0, 0, W, H).data;
+    let h = 0;
+    for (let i = 0; i < d.length; i += 4) h = (Math.imul(h, 31) + d[i] * 7 + d[i + 1] * 3 + d[i + 2]) | 0;
+    return h;
+  }
+  function loop() {
+    try { st.sig = signature(); } catch (e) { st.err = String(e); }
+    st.frames++;
+    if (st.t0 !== null && st.hit === null && st.sig !== st.base) st.hit = performance.now();
+    requestAnimationFrame(loop);
+  }
+  requestAnimationFrame(loop);
+  // the clock starts when the key that moves the slider goes down
+  document.addEventListener('keydown', () => {
+    if (st.armed) { st.armed = false; st.base = st.sig; st.hit = null; st.t0 = performance.now(); }
+  }, true);
+}
+"""
+"""In-page probe: a hash of the downsampled WebGL canvas every animation frame, and the
+time from a slider key press to the first frame whose pixels differ."""
+
+
+def slider_thumb(page, label: str):
+    """The Playwright locator of the viser slider labelled exactly ``label``."""
+    import re
+
+    lab = page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).first
+    target = lab.get_attribute("for")
+    return page.locator(f'[id="{target}"] [role=slider]')
+
+
+def _key_to_visible_ms(page, thumb, key: str, *, timeout_ms: float = 8000) -> float | None:
+    """Press ``key`` on a slider thumb; ms until the 3-D canvas shows a change (None: never)."""
+    thumb.focus()
+    page.evaluate("() => { const s = window.__probe; s.t0 = null; s.hit = null; s.armed = true; }")
+    thumb.press(key)
+    try:
+        page.wait_for_function("window.__probe.hit !== null", timeout=timeout_ms, polling=20)
+    except Exception:
+        return None
+    return float(page.evaluate("window.__probe.hit - window.__probe.t0"))
+
+
+def _trivial_server(port: int):
+    """A viser page with one slider that moves one box: the latency floor."""
+    import viser
+
+    server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    slider = server.gui.add_slider("x", min=-3.0, max=3.0, step=0.1, initial_value=0.0)
+    box = server.scene.add_box("/box", color=(220, 40, 40), dimensions=(0.6, 0.6, 0.6))
+
+    @slider.on_update
+    def _(_: object) -> None:
+        box.position = (float(slider.value), 0.0, 0.0)
+
+    return server
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def bench_ui(quick: bool) -> dict:
+    """UI latency: control change → new scene flushed (server side, no browser), and
+    slider key press → change visible in headless Chromium, the workbench against a
+    trivial viser page moving one box, both measured in this run."""
+    import os
+    import statistics
+    import tempfile
+
+    from workbench.app.server import Workbench
+
+    out: dict = {}
+    wb = Workbench(port=_free_port())
+    try:
+        wb.wait_idle(120)
+        labels = ("w1", "w2", "R_s", "Noise", "Leader speed")
+        n = 10 if quick else 40
+        before = len(wb.stats.flush_ms)
+        for i in range(n):
+            label = labels[i % len(labels)]
+            handle = wb.controls[label]
+            step = 2 * handle.step if (i // len(labels)) % 2 == 0 else -2 * handle.step
+            wb.set_control(label, round(float(handle.value) + step, 4))
+            wb.wait_idle(60)
+        flushes = list(wb.stats.flush_ms)[before:]
+        out["ui_flush_ms"] = statistics.median(flushes) if flushes else None
+
+        if not os.access(CHROMIUM, os.X_OK):
+            out["ui_visible_extra_ms"] = None
+            out["ui_visible_note"] = f"skipped: no Chromium at {CHROMIUM}"
+            return out
+        from playwright.sync_api import sync_playwright
+
+        trivial = _trivial_server(_free_port())
+        try:
+            with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
+                ctx = p.chromium.launch_persistent_context(
+                    profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True,
+                    viewport={"width": 1280, "height": 800},
+                )
+                pages = {}
+                for name, url, label in (("trivial", f"http://127.0.0.1:{trivial.get_port()}", "x"),
+                                         ("workbench", wb.url, "w1")):
+                    page = ctx.new_page()
+                    page.goto(url)
+                    thumb = slider_thumb(page, label)
+                    thumb.wait_for(timeout=60000)
+                    page.wait_for_timeout(3000)  # first render, plotly.js, fonts
+                    page.evaluate(VISIBLE_PROBE_JS)
+                    pages[name] = (page, thumb)
+                wb.wait_idle(60)
+                trials = 6 if quick else 20
+                samples: dict[str, list[float]] = {"trivial": [], "workbench": []}
+                misses = {"trivial": 0, "workbench": 0}
+                for i in range(trials):
+                    key = "ArrowRight" if (i // 2) % 2 == 0 else "ArrowLeft"
+                    for name in ("trivial", "workbench"):  # interleaved, so load drifts hit both
+                        page, thumb = pages[name]
+                        page.bring_to_front()
+                        page.wait_for_timeout(400)
+                        ms = _key_to_visible_ms(page, thumb, key)
+                        if ms is None:
+                            misses[name] += 1
+                        else:
+                            samples[name].append(ms)
+                        wb.wait_idle(60)
+                ctx.close()
+        finally:
+            trivial.stop()
+        med = {k: (statistics.median(v) if v else None) for k, v in samples.items()}
+        out["ui_visible_ms"] = {"trivial": med["trivial"], "workbench": med["workbench"]}
+        if med["trivial"] is not None and med["workbench"] is not None:
+            out["ui_visible_extra_ms"] = med["workbench"] - med["trivial"]
+        else:
+            out["ui_visible_extra_ms"] = None
+            out["ui_visible_note"] = f"no visible change detected in some trials: {misses}"
+        return out
+    finally:
+        wb.stop()
+
+
 SECTIONS: dict[str, Section] = {
     "planner": bench_planner,
+    "mission": bench_mission,
+    "ui": bench_ui,
 }
 
 TARGETS = {
     "planner_hyp_per_s": ("≥ 1e7 hypotheses/s at N = 1e6 (one core)", lambda v: v["1000000"] >= 1e7),
+    "mission_ms": ("≤ 20 ms", lambda v: v <= 20.0),
+    "missions_per_s": ("≥ 500 missions/s (2 cores)", lambda v: v >= 500.0),
+    "ui_flush_ms": ("≤ 30 ms median", lambda v: v is not None and v <= 30.0),
+    "ui_visible_extra_ms": ("≤ 100 ms median over a trivial viser page", lambda v: v is not None and v <= 100.0),
 }
+
+
+def _fmt_figure(value: object) -> str:
+    return f"{value:,.4g}" if isinstance(value, (int, float)) else str(value)
 
 
 def run_bench(*, only: str | None, as_json: bool, quick: bool) -> int:
@@ -79,7 +273,7 @@ def run_bench(*, only: str | None, as_json: bool, quick: bool) -> int:
         if isinstance(value, dict):
             print(f"{key}:{verdict}")
             for k, v in value.items():
-                print(f"  {k:>10}: {v:,.4g}")
+                print(f"  {k:>10}: {_fmt_figure(v)}")
         else:
-            print(f"{key}: {value:,.4g}{verdict}")
+            print(f"{key}: {_fmt_figure(value)}{verdict}")
     return 0

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.estimation.hypotheses import HypothesisParams, hypotheses as top_hypotheses
+from workbench.estimation.hypotheses import HypothesisParams, hypothesis_set as top_hypotheses
 from workbench.estimation.observations import observe, observation_times, rng_states
 from workbench.estimation.paper_model import PaperModel, PaperModelParams
 from workbench.estimation.particle_filter import FilterParams, ParticleFilter

@@ -51,9 +51,9 @@ def follower_vehicle(scenario: Scenario) -> VehicleParams:
 
 
 def leader_vehicle(scenario: Scenario) -> VehicleParams:
-    """The leader's `VehicleParams` (it feeds its own drag forward to hold its line)."""
+    """The leader's `VehicleParams` (it feeds its own drag forward to hold its line; no observer)."""
     l = scenario.leader
-    return VehicleParams(mass=l.mass, drag_coefficient=l.k_d, drag_compensation=True)
+    return VehicleParams(mass=l.mass, drag_coefficient=l.k_d, drag_compensation=True, bias_tau=0.0)
 
 
 def follower_limits(scenario: Scenario) -> FollowerLimits:
@@ -218,7 +218,7 @@ def run_missions(
             progress(min(step / total_steps, 1.0))
     flight.stop(np.flatnonzero(flight.active))
 
-    log = FlightLog(flight.log.data.copy())
+    log = flight.log  # the batch is discarded here, so its buffer needs no copy
     contact = np.linalg.norm(flight.dock_relvel, axis=1)
     batch = MissionBatch(
         scenario=scenario, seeds=seeds, log=log, records=records, status=flight.status.copy(),

@@ -1,0 +1,120 @@
+"""Closed-loop missions on the paper's presets (SPEC §7, issue 3).
+
+The statistical checks run a few dozen seeded missions in one batch; each assertion
+is a property the paper reports (docking, re-planning beats no re-planning, greedy
+selection is smoother than naive), with the margin the seeds give.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from workbench.mission import run_missions
+from workbench.mission.metrics import flown_snap_xy
+from workbench.scenario import Scenario
+
+
+def test_fig5_ideal_docks() -> None:
+    s = Scenario.load("paper_fig5_ideal")
+    batch = run_missions(s)
+    m = batch.metrics[0]
+    assert m["docked"], m
+    assert m["miss_distance"] <= s.mission.r_dock
+    assert 0 < m["time_to_dock"] < 30
+    assert m["contact_speed"] is not None and m["contact_speed"] < 4.0
+
+
+@pytest.mark.parametrize("speed", [1, 3, 5])
+def test_fig6_speeds_dock(speed: int) -> None:
+    batch = run_missions(Scenario.load(f"paper_fig6_speed_{speed}"))
+    assert batch.metrics[0]["docked"], batch.metrics[0]
+
+
+def test_fig7_replanning_beats_no_replanning() -> None:
+    s = Scenario.load("paper_fig7_replanning").with_overrides(["mission.time_limit=30"])
+    seeds = np.arange(12)
+    replan = run_missions(s, seeds)
+    none = run_missions(s.set("mission", "strategy", "no-replan"), seeds)
+    docked = sum(m["docked"] for m in replan.metrics)
+    missed = sum(m["miss_distance"] > 0.5 for m in none.metrics)
+    assert docked >= 0.75 * len(seeds), [m["miss_distance"] for m in replan.metrics]
+    assert missed >= 0.5 * len(seeds) + 1, [m["miss_distance"] for m in none.metrics]
+
+
+def test_fig8_greedy_reference_snap_below_naive() -> None:
+    s = Scenario.load("paper_fig8_selection").with_overrides(["mission.time_limit=30"])
+    seeds = np.arange(24)
+    greedy = run_missions(s, seeds)
+    naive = run_missions(s.set("mission", "strategy", "naive"), seeds)
+    g = np.mean([m["snap_xy_reference"] for m in greedy.metrics])
+    n = np.mean([m["snap_xy_reference"] for m in naive.metrics])
+    assert g < n, (g, n)
+
+
+def test_same_seed_same_result_and_batch_equals_one_by_one() -> None:
+    s = Scenario().with_overrides(["mission.time_limit=12"])
+    seeds = np.array([3, 11, 42])
+    batch = run_missions(s, seeds)
+    again = run_missions(s, seeds)
+    assert batch.metrics == again.metrics
+    for i, seed in enumerate(seeds):
+        one = run_missions(s, [int(seed)])
+        assert one.metrics[0] == batch.metrics[i]
+        n = one.log.time.shape[1]  # the batch flies on while its slowest run is out
+        np.testing.assert_array_equal(one.log.follower_p[0], batch.log.follower_p[i, :n])
+
+
+def test_greedy_records_candidates_and_commits() -> None:
+    s = Scenario().with_overrides(["mission.time_limit=20"])
+    b = run_missions(s, record_particles=100)
+    rec0 = b.records[0]
+    assert rec0.candidate[0].sum() > 1  # a broad first estimate gives many hypotheses
+    assert np.isfinite(rec0.cost[0][rec0.candidate[0]]).all()
+    chosen = rec0.selected[0]
+    assert rec0.cost[0, chosen] == np.min(rec0.cost[0][rec0.feasible[0]] if rec0.feasible[0].any() else rec0.cost[0])
+    n_l = [int(r.n_l[0]) for r in b.records]
+    assert n_l[-1] < n_l[0]  # the set shrinks as the estimate converges
+    assert b.metrics[0]["commit_time"] is not None
+    assert len(b.particles) == len(b.records) and b.particles[0][0].shape[1] == 3
+
+
+def test_flown_snap_is_stable_under_a_finer_physics_step() -> None:
+    base = Scenario.load("paper_fig5_ideal")
+    coarse = run_missions(base).metrics[0]["snap_xy_flown"]
+    fine = run_missions(base.with_overrides(["mission.physics_rate=1000"])).metrics[0]["snap_xy_flown"]
+    assert abs(fine - coarse) <= 0.05 * coarse, (coarse, fine)
+
+
+def test_flown_snap_of_a_known_signal() -> None:
+    t = np.arange(0, 10, 0.02)
+    a = np.stack([np.sin(t), np.cos(t), 0 * t], axis=1)  # |d²a_xy/dt²| = 1
+    snap = flown_snap_xy(t, a)
+    # the cubic fit over 0.3 s low-passes by ~0.2 % at 1 rad/s
+    np.testing.assert_allclose(snap[20:-20], 1.0, rtol=5e-3)
+
+
+def test_run_cli_json_and_errors() -> None:
+    cmd = [sys.executable, "-m", "workbench.cli", "run", "paper_fig5_ideal", "--seeds", "2", "--json", "--quiet"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    keys = {"seed", "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed", "peak_tilt_deg",
+            "snap_xy_flown", "snap_xy_reference", "replans", "commit_time"}
+    assert len(out["missions"]) == 2 and keys <= set(out["missions"][0])
+    assert "success_rate" in out["summary"] and "miss_distance_median" in out["summary"]
+    for args, needle in ((["run", "no_such_preset"], "preset"), (["run", "default", "--set", "planner.w1=-1"], "planner.w1")):
+        proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 2
+        assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_run_cli_table() -> None:
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", "paper_fig5_ideal"], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "miss_distance" in proc.stdout and "success rate" in proc.stdout
