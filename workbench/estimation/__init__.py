@@ -11,10 +11,10 @@ a run gives identical numbers alone or inside a batch.
 """
 
 from workbench.estimation.hypotheses import (
-    Estimator,
+    ParticleEstimator,
     Hypotheses,
     HypothesisParams,
-    hypotheses,
+    hypothesis_set,
     select_hypotheses,
 )
 from workbench.estimation.observations import (
@@ -28,7 +28,7 @@ from workbench.estimation.paper_model import PaperModel, PaperModelParams
 from workbench.estimation.particle_filter import SIGMA_FLOOR, FilterParams, ParticleFilter
 
 __all__ = [
-    "Estimator",
+    "ParticleEstimator",
     "FilterParams",
     "Hypotheses",
     "HypothesisParams",
@@ -38,7 +38,7 @@ __all__ = [
     "SIGMA_FLOOR",
     "SensorParams",
     "constant_velocity_track",
-    "hypotheses",
+    "hypothesis_set",
     "observation_times",
     "observe",
     "rng_states",

@@ -15,7 +15,8 @@ What a "hypothesis" and its weight are (the ranking rule):
   however tight the estimate became.  What should shrink is the number of
   *distinct places the leader may be* at the resolution the planner cares
   about.  So particles are merged into cells of size ``resolution`` (default
-  0.25 m, SPEC's docking radius is 0.15 m) on their *projected* position
+  0.3 m: one docking diameter, SPEC's ``r_dock`` being 0.15 m; leader positions
+  closer than that are one target for the planner) on their *projected* position
   ``L + V · horizon`` (default horizon 2 s: the docking point lies ahead, so a
   velocity error counts as much as a position error).  A cell's weight is the
   posterior mass of its particles (a histogram density estimate) and its
@@ -23,7 +24,10 @@ What a "hypothesis" and its weight are (the ranking rule):
   weighted mean, so a set tighter than one cell gives ``n_L = 1``, not a split
   across a cell boundary.  A broad posterior occupies many light cells
   (``n_L`` at the cap); as it contracts, mass gathers in few cells and ``n_L``
-  drops.
+  drops.  The cell size is absolute on purpose: a precise sensor reaches
+  ``n_L = 1`` early, a very noisy one keeps ``n_L`` at the cap for longer — the
+  hedging follows the real uncertainty.  (With the defaults, σ = 0.5 m and
+  0.2 m/s at 10 Hz, ``n_L`` falls from 50 to about 5 in 12–14 s.)
 
 The maximum-likelihood hypothesis is the estimator's own (`max_likelihood`).
 Unused slots (index ≥ ``n_L``) repeat the top hypothesis with weight 0 and
@@ -32,6 +36,7 @@ Unused slots (index ≥ ``n_L``) repeat the top hypothesis with weight 0 and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -41,13 +46,16 @@ from numba import njit
 from workbench.errors import ParameterError
 from workbench.estimation.observations import _require_in, _require_int, _require_nonneg_finite
 
-__all__ = ["Estimator", "HypothesisParams", "Hypotheses", "hypotheses", "select_hypotheses"]
+__all__ = ["ParticleEstimator", "HypothesisParams", "Hypotheses", "hypothesis_set", "select_hypotheses"]
 
 _CELL_LIMIT = (1 << 20) - 1  # cell indices are clamped to ±this (21 bits each in the key)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+_U30, _U27, _U31 = np.uint64(30), np.uint64(27), np.uint64(31)
 
 
-class Estimator(Protocol):
-    """What `hypotheses` needs from an estimator (`ParticleFilter`, `PaperModel`)."""
+class ParticleEstimator(Protocol):
+    """What `hypothesis_set` needs from an estimator (`ParticleFilter`, `PaperModel`)."""
 
     default_resolution: float
 
@@ -72,7 +80,7 @@ class HypothesisParams:
         n_l_max: Cap on ``n_L`` (and the arrays' slot count).
         resolution: Cell size for merging particles, m; 0 = no merging (one
             hypothesis per particle); ``None`` = the estimator's default
-            (0.25 m for the filter, 0 for the paper model).
+            (0.3 m for the filter, 0 for the paper model).
         horizon: Look-ahead for the merging cells, s: particles are binned on
             ``L + V · horizon``.
     """
@@ -119,12 +127,30 @@ class Hypotheses:
         return self.positions.shape[0]
 
 
+@njit(cache=True, fastmath=True)
+def _cell_keys(p: np.ndarray, r: int, n: int, c: np.ndarray, inv_res: float, horizon: float, keys: np.ndarray) -> None:
+    """Integer key of the cell of each projected position ``L + V horizon`` (21 bits per axis)."""
+    lim = float(_CELL_LIMIT)
+    for i in range(n):
+        key = 0
+        for a in range(3):
+            q = (p[r, a, i] + p[r, 3 + a, i] * horizon - c[a]) * inv_res
+            # round to the nearest cell centre, clamped so the key cannot overflow
+            q = min(max(q, -lim), lim)
+            key = (key << 21) | (int(math.floor(q + 0.5)) + _CELL_LIMIT)
+        keys[i] = key
+
+
 @njit(cache=True)
 def _hypotheses_kernel(
     p: np.ndarray, w: np.ndarray, count: np.ndarray, share: float, resolution: float, horizon: float,
     out_pos: np.ndarray, out_vel: np.ndarray, out_w: np.ndarray, out_valid: np.ndarray, out_n: np.ndarray,
 ) -> None:
-    """Merge particles into cells (if ``resolution > 0``), rank, and cut at ``share``."""
+    """Merge particles into cells (if ``resolution > 0``), rank, and cut at ``share``.
+
+    Cell weights are accumulated for every cell, the means ``(L, V)`` only for the
+    ``n_L`` kept ones, in a second pass over the particles.
+    """
     n_runs, _, cap = p.shape
     k_max = out_w.shape[1]
     size = 1
@@ -133,9 +159,13 @@ def _hypotheses_kernel(
     table_key = np.empty(size, dtype=np.int64)
     table_val = np.empty(size, dtype=np.int64)
     cw = np.empty(cap)
-    cs = np.empty((cap, 6))
+    first = np.empty(cap, dtype=np.int64)  # a particle of each cell (for weightless cells)
+    cell_of = np.empty(cap, dtype=np.int64)
+    rank_of = np.empty(cap, dtype=np.int64)
     top_w = np.empty(k_max)
     top_i = np.empty(k_max, dtype=np.int64)
+    keys = np.empty(cap, dtype=np.int64)
+    c = np.zeros(3)
     for r in range(n_runs):
         n = count[r]
         total = 0.0
@@ -144,7 +174,8 @@ def _hypotheses_kernel(
         n_cells = 0
         if resolution > 0.0 and n > 1:
             # centre the cell grid on the weighted mean projected position
-            c = np.zeros(3)
+            for a in range(3):
+                c[a] = 0.0
             for i in range(n):
                 for a in range(3):
                     c[a] += w[r, i] * (p[r, a, i] + p[r, 3 + a, i] * horizon)
@@ -152,37 +183,31 @@ def _hypotheses_kernel(
                 c[a] = c[a] / total if total > 0.0 else p[r, a, 0] + p[r, 3 + a, 0] * horizon
             for j in range(size):
                 table_key[j] = -1
+            _cell_keys(p, r, n, c, 1.0 / resolution, horizon, keys)
             for i in range(n):
-                key = 0
-                for a in range(3):
-                    q = (p[r, a, i] + p[r, 3 + a, i] * horizon - c[a]) / resolution
-                    q = np.floor(q + 0.5)
-                    if q > _CELL_LIMIT:
-                        q = _CELL_LIMIT
-                    elif q < -_CELL_LIMIT:
-                        q = -_CELL_LIMIT
-                    key = (key << 21) | (int(q) + _CELL_LIMIT)
-                # open addressing with a multiplicative hash (keys are < 2^63)
-                slot = ((key * 0x9E3779B97F4A7C1) >> 17) & (size - 1)
+                key = keys[i]
+                # open addressing; the key is mixed (splitmix64 finaliser) so that keys
+                # differing only in their high bits do not share a slot
+                hk = np.uint64(key)
+                hk = (hk ^ (hk >> _U30)) * _MIX1
+                hk = (hk ^ (hk >> _U27)) * _MIX2
+                slot = np.int64((hk ^ (hk >> _U31)) & np.uint64(size - 1))
                 while table_key[slot] != -1 and table_key[slot] != key:
                     slot = (slot + 1) & (size - 1)
                 if table_key[slot] == -1:
                     table_key[slot] = key
                     table_val[slot] = n_cells
                     cw[n_cells] = 0.0
-                    for k in range(6):
-                        cs[n_cells, k] = 0.0
+                    first[n_cells] = i
                     n_cells += 1
                 cid = table_val[slot]
-                wi = w[r, i]
-                cw[cid] += wi
-                for k in range(6):
-                    cs[cid, k] += wi * p[r, k, i]
+                cell_of[i] = cid
+                cw[cid] += w[r, i]
         else:
             for i in range(n):
                 cw[i] = w[r, i]
-                for k in range(6):
-                    cs[i, k] = w[r, i] * p[r, k, i]
+                first[i] = i
+                cell_of[i] = i
             n_cells = n
         # top-k cells by weight, descending; ties keep the earlier cell first
         filled = 0
@@ -213,22 +238,39 @@ def _hypotheses_kernel(
         kept = 0.0
         for j in range(n_l):
             kept += top_w[j]
-        for j in range(k_max):
-            cid = top_i[j if j < n_l else 0]
-            cwj = cw[cid]
+        # weighted means of the kept cells only
+        for cid in range(n_cells):
+            rank_of[cid] = -1
+        for j in range(n_l):
+            rank_of[top_i[j]] = j
+            for a in range(3):
+                out_pos[r, j, a] = 0.0
+                out_vel[r, j, a] = 0.0
+        for i in range(n):
+            j = rank_of[cell_of[i]]
+            if j >= 0:
+                wi = w[r, i]
+                for a in range(3):
+                    out_pos[r, j, a] += wi * p[r, a, i]
+                    out_vel[r, j, a] += wi * p[r, 3 + a, i]
+        for j in range(n_l):
+            cwj = top_w[j]
+            i0 = first[top_i[j]]
             for a in range(3):
                 if cwj > 0.0:
-                    out_pos[r, j, a] = cs[cid, a] / cwj
-                    out_vel[r, j, a] = cs[cid, 3 + a] / cwj
-                else:  # a weightless cell: fall back to one of its particles' means
-                    out_pos[r, j, a] = p[r, a, 0]
-                    out_vel[r, j, a] = p[r, 3 + a, 0]
-            if j < n_l:
-                out_w[r, j] = top_w[j] / kept if kept > 0.0 else 1.0 / n_l
-                out_valid[r, j] = True
-            else:
-                out_w[r, j] = 0.0
-                out_valid[r, j] = False
+                    out_pos[r, j, a] /= cwj
+                    out_vel[r, j, a] /= cwj
+                else:  # a weightless cell: represent it by one of its particles
+                    out_pos[r, j, a] = p[r, a, i0]
+                    out_vel[r, j, a] = p[r, 3 + a, i0]
+            out_w[r, j] = cwj / kept if kept > 0.0 else 1.0 / n_l
+            out_valid[r, j] = True
+        for j in range(n_l, k_max):  # unused slots repeat the best hypothesis
+            for a in range(3):
+                out_pos[r, j, a] = out_pos[r, 0, a]
+                out_vel[r, j, a] = out_vel[r, 0, a]
+            out_w[r, j] = 0.0
+            out_valid[r, j] = False
         out_n[r] = n_l
 
 
@@ -259,6 +301,7 @@ def select_hypotheses(
         The `Hypotheses`.
     """
     prm = HypothesisParams(share=share, n_l_max=n_l_max, resolution=resolution, horizon=horizon)
+    resolution = float(resolution)
     parts = np.asarray(particles, dtype=np.float64)
     if parts.ndim != 3 or parts.shape[2] != 6:
         raise ParameterError("particles", parts.shape, "shape (R, N, 6)")
@@ -271,23 +314,29 @@ def select_hypotheses(
     cnt = np.full(n_runs, n, dtype=np.int64) if count is None else np.ascontiguousarray(count, dtype=np.int64)
     if cnt.shape != (n_runs,) or np.any(cnt < 1) or np.any(cnt > n):
         raise ParameterError("count", cnt, f"shape ({n_runs},), each in [1, {n}]")
-    k = prm.n_l_max
-    pos = np.empty((n_runs, k, 3))
-    vel = np.empty((n_runs, k, 3))
-    wout = np.empty((n_runs, k))
-    valid = np.empty((n_runs, k), dtype=np.bool_)
-    n_l = np.empty(n_runs, dtype=np.int64)
-    _hypotheses_kernel(soa, w, cnt, prm.share, float(resolution), prm.horizon, pos, vel, wout, valid, n_l)
     if ml is None:
         masked = np.where(np.arange(n)[None, :] < cnt[:, None], w, -1.0)
         ml = parts[np.arange(n_runs), np.argmax(masked, axis=1)]
     ml = np.asarray(ml, dtype=np.float64)
     if ml.shape != (n_runs, 6):
         raise ParameterError("ml", ml.shape, f"shape ({n_runs}, 6)")
+    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(resolution), prm.horizon)
+
+
+def _select(soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, ml: np.ndarray, share: float, n_l_max: int,
+            resolution: float, horizon: float) -> Hypotheses:
+    """Run the kernel on checked inputs: particles ``(R, 6, N)``, weights ``(R, N)``."""
+    n_runs = soa.shape[0]
+    pos = np.empty((n_runs, n_l_max, 3))
+    vel = np.empty((n_runs, n_l_max, 3))
+    wout = np.empty((n_runs, n_l_max))
+    valid = np.empty((n_runs, n_l_max), dtype=np.bool_)
+    n_l = np.empty(n_runs, dtype=np.int64)
+    _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, pos, vel, wout, valid, n_l)
     return Hypotheses(pos, vel, wout, valid, n_l, ml[:, :3].copy(), ml[:, 3:].copy())
 
 
-def hypotheses(estimator: Estimator, params: HypothesisParams | None = None) -> Hypotheses:
+def hypothesis_set(estimator: ParticleEstimator, params: HypothesisParams | None = None) -> Hypotheses:
     """𝕃 of a `ParticleFilter` or `PaperModel` (see the module docstring for the ranking).
 
     Args:
@@ -296,6 +345,11 @@ def hypotheses(estimator: Estimator, params: HypothesisParams | None = None) -> 
     """
     prm = HypothesisParams() if params is None else params
     res = estimator.default_resolution if prm.resolution is None else prm.resolution
+    fast = getattr(estimator, "_hypothesis_inputs", None)
+    if fast is not None:
+        # the package's estimators hand over their internal arrays: no copies, no checks
+        soa, w, cnt, ml = fast()
+        return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(res), prm.horizon)
     return select_hypotheses(
         estimator.particles, estimator.weights, estimator.count, ml=estimator.max_likelihood(),
         share=prm.share, n_l_max=prm.n_l_max, resolution=res, horizon=prm.horizon,

@@ -3,22 +3,33 @@
 "The uncertainty in the leader's state is captured using n_L particles, drawn from
 a uniform distribution centred around the true state … We mimic the decrease in
 this uncertainty at each planning iteration by a weighted sub-sampling of the set
-of particles."  This module makes that concrete:
+of particles.  This simulates the convergence of an estimated state to the true
+state."  This module makes that concrete:
 
-* **Initial set.** ``N`` particles uniform in the box
-  ``truth ± box_scale · σ`` per axis (position σ_pos, velocity σ_vel).  The default
-  ``box_scale = √3`` gives the set the sensor's standard deviation σ per axis.
-* **Weights.** Closeness to the true state at the current time,
-  ``w ∝ exp(−½ Σ_d ((x_d − x*_d) / (weight_scale σ_d))²)`` — the likelihood a
-  perfect sensor would give.  An axis with σ = 0 does not enter the weights.
-* **Each planning iteration** (`PaperModel.update`): every particle moves with
-  its own velocity (``L += V dt``), weights are recomputed against the truth,
-  and ``max(min_particles, ⌊keep_fraction · n⌋)`` particles are kept, sampled
-  without replacement with probability ∝ weight (Gumbel-top-k, equivalent to
-  successive weighted draws).  The set therefore shrinks geometrically towards
-  the truth, and so does the top-``n_L`` set built from it.
+* **Particles are errors around the truth.** Each particle is a fixed offset
+  ``e`` drawn once, uniform in the box ``± box_scale · σ`` per axis (position
+  σ_pos, velocity σ_vel); its hypothesis at any time is ``truth(t) + e``.  The
+  default ``box_scale = √3`` gives the set the sensor's std σ per axis.  (Moving
+  each particle with its own velocity instead would let a velocity error drag
+  its position away from the truth, ~0.1 m/s × 10 s = 1 m, and the set would
+  drift away rather than converge.)
+* **Weights.** Closeness to the truth, ``w ∝ exp(−½ Σ_d (e_d / (weight_scale σ_d))²)``
+  — the likelihood a perfect sensor would give.  An axis with σ = 0 has no error
+  and does not enter the weights.
+* **Each planning iteration** (`PaperModel.update`) keeps
+  ``max(min_particles, ⌊keep_fraction · n⌋)`` particles, sampled without
+  replacement with probability ∝ weight (Gumbel-top-k, equivalent to successive
+  weighted draws).  The set shrinks geometrically and concentrates on small
+  errors, and so does the top-``n_L`` set built from it.
+* **Converging errors.** Sub-sampling alone cannot bring the estimate closer to
+  the truth than the best initial particle (in 6-D, ~0.5 σ per axis even out of
+  2000), so the follower would dock onto a point that far from the leader.  A
+  converging sensor's error shrinks as it averages more data, so after ``k``
+  iterations every error is scaled by ``(k + 1)^−error_decay`` (default 0.5,
+  the ``1/√k`` of averaging; 0 = sub-sampling only).  The weights are
+  scale-free, so the scaling does not change which particles are kept.
 
-All randomness comes from the per-run `workbench.rng` streams.  Particles are
+All randomness comes from the per-run `workbench.rng` streams.  Offsets are
 stored as ``(R, 6, N)``; entries past ``count[r]`` are unused (weight 0).
 """
 
@@ -52,6 +63,8 @@ class PaperModelParams:
         weight_scale: Width of the closeness weights as a multiple of σ.
         keep_fraction: Share of the particles kept at each planning iteration.
         min_particles: The set never shrinks below this many particles.
+        error_decay: Errors scale as ``(k + 1)^−error_decay`` after ``k``
+            iterations (0 = the set only shrinks by sub-sampling).
     """
 
     n_particles: int = 200
@@ -61,6 +74,7 @@ class PaperModelParams:
     weight_scale: float = 1.0
     keep_fraction: float = 0.7
     min_particles: int = 1
+    error_decay: float = 0.5
 
     def __post_init__(self) -> None:
         _require_int("n_particles", self.n_particles, 1, 10_000_000)
@@ -70,16 +84,17 @@ class PaperModelParams:
         require_positive_finite("weight_scale", self.weight_scale)
         _require_in("keep_fraction", self.keep_fraction, 0.0, 1.0, lo_open=True, hi_open=False)
         _require_int("min_particles", self.min_particles, 1, self.n_particles)
+        _require_nonneg_finite("error_decay", self.error_decay)
 
 
 @njit(cache=True)
-def _log_closeness(p: np.ndarray, r: int, n: int, truth: np.ndarray, inv_sig: np.ndarray, lw: np.ndarray) -> None:
-    """``lw[r, i] = −½ Σ_d ((x_d − x*_d) inv_sig_d)²`` for the first ``n`` particles."""
+def _log_closeness(e: np.ndarray, r: int, n: int, inv_sig: np.ndarray, lw: np.ndarray) -> None:
+    """``lw[r, i] = −½ Σ_d (e_d inv_sig_d)²`` for the first ``n`` offsets; unused slots get −∞."""
     for i in range(n):
         q = 0.0
         for k in range(6):
-            e = (p[r, k, i] - truth[r, k]) * inv_sig[k]
-            q += e * e
+            x = e[r, k, i] * inv_sig[k]
+            q += x * x
         lw[r, i] = -0.5 * q
     for i in range(n, lw.shape[1]):
         lw[r, i] = _NEG_BIG
@@ -87,33 +102,27 @@ def _log_closeness(p: np.ndarray, r: int, n: int, truth: np.ndarray, inv_sig: np
 
 @njit(cache=True)
 def _paper_init_kernel(
-    p: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, truth: np.ndarray,
-    half: np.ndarray, inv_sig: np.ndarray,
+    e: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, half: np.ndarray, inv_sig: np.ndarray,
 ) -> None:
-    """Uniform box around the truth (6 uniforms per particle, in axis order)."""
-    n_runs, _, n = p.shape
+    """Uniform offsets in the box (6 uniforms per particle, in axis order)."""
+    n_runs, _, n = e.shape
     for r in range(n_runs):
         for i in range(n):
             for k in range(6):
-                p[r, k, i] = truth[r, k] + half[k] * (2.0 * uniform(rng, r) - 1.0)
+                e[r, k, i] = half[k] * (2.0 * uniform(rng, r) - 1.0)
         count[r] = n
-        _log_closeness(p, r, n, truth, inv_sig, lw)
+        _log_closeness(e, r, n, inv_sig, lw)
 
 
 @njit(cache=True)
-def _paper_update_kernel(
-    p: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, truth: np.ndarray,
-    dt: float, inv_sig: np.ndarray, keep: float, min_keep: int,
+def _paper_shrink_kernel(
+    e: np.ndarray, lw: np.ndarray, count: np.ndarray, rng: np.ndarray, keep: float, min_keep: int,
 ) -> None:
-    """Propagate, re-weight against the truth, keep a weighted sample without replacement."""
-    n_runs, _, cap = p.shape
+    """Keep a weighted sample without replacement of each run's set."""
+    n_runs, _, cap = e.shape
     keys = np.empty(cap)
     for r in range(n_runs):
         n = count[r]
-        for i in range(n):
-            for k in range(3):
-                p[r, k, i] += p[r, 3 + k, i] * dt
-        _log_closeness(p, r, n, truth, inv_sig, lw)
         m = max(min_keep, int(math.floor(keep * n + 1e-9)))
         if m >= n:
             continue
@@ -123,15 +132,15 @@ def _paper_update_kernel(
             u = uniform(rng, r) + _TINY_U
             keys[i] = lw[r, i] - math.log(-math.log(u))
         order = np.argsort(-keys[:n], kind="mergesort")
-        kept = np.sort(order[:m])  # keep the survivors in their original order
+        kept = np.sort(order[:m])  # survivors stay in their original order
         for j in range(m):
             src = kept[j]
             for k in range(6):
-                p[r, k, j] = p[r, k, src]
+                e[r, k, j] = e[r, k, src]
             lw[r, j] = lw[r, src]
         for j in range(m, n):
             for k in range(6):
-                p[r, k, j] = 0.0
+                e[r, k, j] = 0.0
             lw[r, j] = _NEG_BIG
         count[r] = m
 
@@ -153,7 +162,8 @@ class PaperModel:
         self.params = params
         self.rng = _as_rng(np.array(rng, copy=True) if isinstance(rng, np.ndarray) else rng)
         r, n = self.rng.shape[0], params.n_particles
-        self._p = np.zeros((r, 6, n))
+        self._e = np.zeros((r, 6, n))  # offsets from the truth
+        self._truth = np.zeros((r, 6))
         self._lw = np.full((r, n), _NEG_BIG)
         self._count = np.zeros(r, dtype=np.int64)
         sig = np.array([params.sigma_pos] * 3 + [params.sigma_vel] * 3)
@@ -169,12 +179,12 @@ class PaperModel:
     @property
     def n_runs(self) -> int:
         """Number of runs R."""
-        return self._p.shape[0]
+        return self._e.shape[0]
 
     @property
     def capacity(self) -> int:
         """Initial particles per run N (the arrays' second axis)."""
-        return self._p.shape[2]
+        return self._e.shape[2]
 
     @property
     def count(self) -> np.ndarray:
@@ -182,11 +192,22 @@ class PaperModel:
         return self._count.copy()
 
     @property
+    def error_scale(self) -> float:
+        """Current scale of the errors, ``(iterations + 1)^−error_decay``."""
+        return float((self.iterations + 1) ** -self.params.error_decay)
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Particle errors from the truth ``(R, N, 6)``, m and m/s (0 for unused entries)."""
+        return self.error_scale * self._e.transpose(0, 2, 1)
+
+    @property
     def particles(self) -> np.ndarray:
-        """Particles ``(R, N, 6)``: position now (m) and velocity (m/s); read-only view."""
-        v = self._p.transpose(0, 2, 1)
-        v.flags.writeable = False
-        return v
+        """Hypotheses ``(R, N, 6)``: truth + offset, position (m) and velocity (m/s) now.
+
+        Unused entries (past `count`) hold the truth itself with weight 0.
+        """
+        return self._truth[:, None, :] + self.offsets
 
     @property
     def valid(self) -> np.ndarray:
@@ -200,7 +221,11 @@ class PaperModel:
         w[~self.valid] = 0.0
         return w / w.sum(axis=1, keepdims=True)
 
-    def _truth(self, true_state: np.ndarray) -> np.ndarray:
+    def _hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(particles (R, 6, N), weights (R, N), count (R,), ML (R, 6))`` for `hypothesis_set`."""
+        return self._truth[:, :, None] + self.error_scale * self._e, self.weights, self._count, self.max_likelihood()
+
+    def _check_truth(self, true_state: np.ndarray) -> np.ndarray:
         t = np.ascontiguousarray(true_state, dtype=np.float64)
         if t.shape != (self.n_runs, 6) or not np.all(np.isfinite(t)):
             raise ParameterError("true_state", t.shape, f"finite, shape ({self.n_runs}, 6)")
@@ -212,37 +237,38 @@ class PaperModel:
         Args:
             true_state: ``(R, 6)`` true position (m) and velocity (m/s) now.
         """
-        _paper_init_kernel(self._p, self._lw, self._count, self.rng, self._truth(true_state),
-                           self._half, self._inv_sig)
+        self._truth = self._check_truth(true_state).copy()
+        _paper_init_kernel(self._e, self._lw, self._count, self.rng, self._half, self._inv_sig)
         self.time = 0.0
         self.iterations = 0
         self.initialised = True
 
     def update(self, true_state: np.ndarray, dt: float) -> None:
-        """One planning iteration: move the set by ``dt``, re-weight, shrink it.
+        """One planning iteration: follow the truth to the new time, shrink the set.
 
         Args:
             true_state: ``(R, 6)`` true position (m) and velocity (m/s) at the new time.
-            dt: Time since the previous iteration, s (0 allowed: shrink in place).
+            dt: Time since the previous iteration, s (0 allowed).
         """
         if not self.initialised:
             raise ParameterError("paper model", "not initialised", "initialise(true_state) called before update")
         dt = _require_nonneg_finite("dt", dt)
+        self._truth = self._check_truth(true_state).copy()
         prm = self.params
-        _paper_update_kernel(self._p, self._lw, self._count, self.rng, self._truth(true_state), dt,
-                             self._inv_sig, prm.keep_fraction, prm.min_particles)
+        _paper_shrink_kernel(self._e, self._lw, self._count, self.rng, prm.keep_fraction, prm.min_particles)
         self.time += dt
         self.iterations += 1
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """Weighted mean ``(R, 6)`` and covariance ``(R, 6, 6)`` of the set (m, m/s)."""
         w = self.weights
-        mean = np.einsum("rn,rkn->rk", w, self._p)
-        dev = self._p - mean[:, :, None]
+        e = self.error_scale * self._e
+        mean_e = np.einsum("rn,rkn->rk", w, e)
+        dev = e - mean_e[:, :, None]
         cov = np.einsum("rn,rkn,rln->rkl", w, dev, dev)
-        return mean, cov
+        return self._truth + mean_e, cov
 
     def max_likelihood(self) -> np.ndarray:
-        """The highest-weight particle (closest to the truth), ``(R, 6)``."""
+        """The highest-weight hypothesis (smallest error), ``(R, 6)``."""
         idx = np.argmax(self._lw, axis=1)
-        return self._p[np.arange(self.n_runs), :, idx].copy()
+        return self._truth + self.error_scale * self._e[np.arange(self.n_runs), :, idx]

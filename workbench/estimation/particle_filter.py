@@ -4,55 +4,72 @@ State of a particle: ``(L, V)``, the leader's position *now* (m) and its constan
 velocity (m/s).  Per observation the filter predicts with ``L += V dt``, weights
 by the Gaussian likelihood of the observed position and velocity (log-weights),
 and resamples systematically when the effective sample size drops below
-``ess_threshold · N``.
+``ess_threshold · N`` (default N/2).
 
 Design choices (documented because each changes numbers):
 
-* **Prior.** Gaussian around the first observation with per-axis std
+* **Prior.** Centred on the first observation with per-axis std
   ``max(prior_scale σ_pos, prior_pos_std_min)`` and
   ``max(prior_scale σ_vel, prior_vel_std_min)`` (defaults 3σ, floors 0.2 m and
-  0.2 m/s).  The first observation only seeds the prior; it is not weighted again
-  (that would count it twice).
+  0.2 m/s; shape: the triangular kernel below, support ±2.45 std).  The first
+  observation only seeds the prior; it is not weighted again (that would count
+  it twice).
 * **Likelihood σ.** ``max(σ, 1 mm)`` (resp. 1 mm/s), so a noise-free sensor still
   gives a proper likelihood.
 * **Regularisation.** A static-parameter filter collapses onto a few copies after
   some resamplings.  After every resampling the particles are moved with the
   Liu–West shrinkage kernel ``x' = a x + (1 − a) μ + h C z`` (``C Cᵀ`` = weighted
   covariance before resampling, ``a = √(1 − h²)``), which keeps the weighted mean
-  and covariance exactly and so does not inflate the posterior as plain jitter
-  would.  Default bandwidth ``h = (4 / (N (d + 2)))^{1/(d+4)}`` with ``d = 6``
-  (the Gaussian-kernel optimum of the regularised PF, 0.44 for N = 2000).  For
-  this linear-Gaussian model the posterior is Gaussian, so the shrinkage is
-  unbiased for any ``h``; a wide kernel maximises diversity.
+  and covariance and so does not inflate the posterior as plain jitter would.
+  Default bandwidth ``h = 0.7`` (``a ≈ 0.71``).  The posterior of this
+  linear-Gaussian model is Gaussian, so the shrinkage is unbiased for any ``h``
+  and a wide kernel rejuvenates most: with the regularised PF's density-optimal
+  ``h = (4 / (N (d + 2)))^{1/(d+4)} ≈ 0.44`` (N = 2000, d = 6) about one run in
+  200 drifted 5–7 posterior std away from the exact posterior within 20 s
+  (path degeneracy of a static parameter); with 0.7 the worst of 200 runs
+  stays within ~1 std and the spread within 20 % of the exact one.  h = 0.1
+  visibly impoverishes the set after a broad prior.
 * **Tempering.** When one observation alone would drop the ESS below
-  ``collapse_threshold · N`` (typically the first observations after a broad
-  prior), its likelihood is applied in fractional steps ``ℓ^φ``, each chosen by
-  bisection so the ESS lands at ``ess_threshold · N``, with a resampling after
-  each (adaptive tempering).  Without it the first update keeps ~15 distinct
-  particles out of 2000 and the filter can lock onto a wrong covariance.
+  ``collapse_threshold · N`` (the first observations after a broad prior), its
+  likelihood is applied in fractional steps ``ℓ^φ``, each the largest that keeps
+  the ESS at ``ess_threshold · N`` (log-scale search, then bisection), with a
+  resampling after each (adaptive tempering).  Without it the first update keeps
+  ~15 distinct particles out of 2000 and the filter locks onto a wrong
+  covariance; with a prior 100× wider than σ it misses by tens of posterior std.
 * **Process noise** (default off; the leader model is exact) is added once per
   `ParticleFilter.update` call with the variance accumulated over its interval
   (``std · √(K dt)``), not at every observation: per-observation noise costs 6
   random numbers per particle per step, several times the rest of the filter.
-* **Random numbers.** Prior, jitter and process noise use a cheap bounded normal
-  (sum of four 16-bit uniforms from one splitmix64 draw, scaled to unit
-  variance; support ±3.46).  Its shape is irrelevant for a kernel; its cost is
-  a tenth of Box–Muller's.
-* **ESS test.** Uses a polynomial ``exp`` accurate to ~1e-7 (clamped at e^-40),
-  which vectorises; exact ``np.exp`` is used for the resampling weights.
+* **Random numbers.** All from the run's `workbench.rng` stream.  Prior, jitter
+  and process noise use a triangular kernel (sum of two 8-bit uniforms, unit
+  variance, four values per splitmix64 draw; `fill_kernel_noise`), a quarter of the
+  random bits of a Gaussian and as good for regularisation.
+* **Cheap exp.** The ESS test and the weights use a polynomial ``exp`` (relative
+  error ~3e-7; values below e^-40 of the best weight are raised to that) that
+  vectorises.  Weights, ESS and the update of the log-weights share one pass:
+  the reference for ``exp`` is the previous log-sum-exp, an upper bound of the
+  new maximum because log-likelihood increments are ≤ 0.
+
+The maximum-likelihood particle is ranked by the likelihood of *all*
+observations so far (kept as sufficient statistics), not by the weights, which
+are all equal right after a resampling.
 
 Kernels store particles as ``(R, 6, N)`` (structure of arrays), twice as fast as
-``(R, N, 6)`` because the per-particle loop vectorises; the class exposes the
-``(R, N, 6)`` view.
+``(R, N, 6)`` because the per-particle loops vectorise; the class exposes the
+``(R, N, 6)`` view.  Runs are independent: a run gives bit-identical numbers
+alone, in a batch, or split over threads (``parallel=True``).
 """
 
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from workbench.errors import ParameterError, require_positive_finite
 from workbench.estimation.observations import (
@@ -70,18 +87,19 @@ SIGMA_FLOOR = 1e-3
 """Smallest σ (m, m/s) used in the likelihood, so that σ = 0 stays well defined."""
 
 _MAX_STAGES = 64  # tempering stages per observation (a few are needed in practice)
-_BISECT = 8  # bisection steps for a tempering exponent: precision 2^-8 of the remainder
+_HALVINGS = 60  # log-scale search of a tempering exponent: down to 2^-60
+_BISECT = 5  # then bisection steps within a factor 2: precision 3 %
 _LANES = 8
 _NEG_BIG = -1.0e300  # stands for -inf: fastmath assumes no infinities
 
 _M8x = np.uint64(0x00FF00FF00FF00FF)
-_M16x = np.uint64(0x0000FFFF0000FFFF)
-_M32 = np.uint64(0xFFFFFFFF)
+_M16 = np.uint64(0xFFFF)
 _S8 = np.uint64(8)
 _S16 = np.uint64(16)
 _S32 = np.uint64(32)
-# a byte is uniform on {0..255}: variance (256² − 1)/12; four of them sum to variance 4×that
-_IH8_SCALE = 1.0 / math.sqrt(4.0 * (256.0 * 256.0 - 1.0) / 12.0)
+_S48 = np.uint64(48)
+# a byte is uniform on {0..255}: variance (256² − 1)/12; two of them sum to twice that
+_TRI_SCALE = 1.0 / math.sqrt(2.0 * (256.0 * 256.0 - 1.0) / 12.0)
 
 
 # --- parameters -----------------------------------------------------------------------
@@ -101,8 +119,9 @@ class FilterParams:
         ess_threshold: Resample when ESS < ``ess_threshold · N``.
         collapse_threshold: Temper an observation that alone would drop the ESS
             below ``collapse_threshold · N``.
-        jitter_bandwidth: Liu–West kernel bandwidth ``h`` in [0, 1); ``None`` picks
-            ``(4 / (N (d + 2)))^{1/(d+4)}``.
+        jitter_bandwidth: Liu–West kernel bandwidth ``h`` in [0, 1) (fraction of
+            the posterior std); ``None`` picks the density-optimal
+            ``(4 / (N (d + 2)))^{1/(d+4)}`` (0.44 for N = 2000).
     """
 
     n_particles: int = 2000
@@ -115,7 +134,7 @@ class FilterParams:
     process_noise_vel: float = 0.0
     ess_threshold: float = 0.5
     collapse_threshold: float = 0.1
-    jitter_bandwidth: float | None = None
+    jitter_bandwidth: float | None = 0.7
 
     def __post_init__(self) -> None:
         _require_int("n_particles", self.n_particles, 2, 10_000_000)
@@ -153,37 +172,41 @@ class FilterParams:
 
 # --- small numba helpers --------------------------------------------------------------
 @njit(cache=True, inline="always")
-def _two_normals(z: np.uint64) -> tuple[float, float]:
-    """Two bounded unit normals from the splitmix64 output for the pre-mixed state ``z``."""
+def _mix(z: np.uint64) -> np.uint64:
+    """The splitmix64 output function (as in `workbench.rng.next_u64`)."""
     z = (z ^ (z >> _S30)) * _MIX1
     z = (z ^ (z >> _S27)) * _MIX2
-    b = z ^ (z >> _S31)
-    # byte sums of each 32-bit half by two shift-and-mask folds (no loop, vectorises)
-    t = (b & _M8x) + ((b >> _S8) & _M8x)  # four 16-bit lanes, each a sum of 2 bytes
-    t = (t & _M16x) + ((t >> _S16) & _M16x)  # two 32-bit lanes, each a sum of 4 bytes
-    return (float(np.int64(t & _M32)) - 510.0) * _IH8_SCALE, (float(np.int64(t >> _S32)) - 510.0) * _IH8_SCALE
+    return z ^ (z >> _S31)
 
 
 @njit(cache=True, fastmath=True)
-def fill_normals(state: np.ndarray, i: int, out: np.ndarray) -> None:
-    """Fill ``out`` (1-D) with unit-variance, zero-mean bounded normals from stream ``i``.
+def fill_kernel_noise(state: np.ndarray, i: int, out: np.ndarray) -> None:
+    """Fill ``out`` (1-D) with unit-variance, zero-mean kernel noise from stream ``i``.
 
-    Each value is a sum of four 8-bit uniforms (Irwin–Hall, n = 4; support ±3.45,
-    1021 levels), two values per splitmix64 output.  The outputs are exactly those
-    of successive `workbench.rng.next_u64` calls (splitmix64 is counter-based:
-    draw j mixes ``state + (j + 1) γ``), computed independently so the loop
-    vectorises; the state is then advanced past them.
+    Each value is the sum of two 8-bit uniforms (a triangular kernel, support
+    ±√6 ≈ ±2.45, 511 levels), four values per splitmix64 output.  A triangular
+    kernel is as good as a Gaussian for regularisation (its efficiency relative to
+    the optimal Epanechnikov kernel is 98.6 %, the Gaussian's 95.1 %) and costs a
+    quarter of the random bits.  The outputs are exactly those of successive
+    `workbench.rng.next_u64` calls (splitmix64 is counter-based: draw j mixes
+    ``state + (j + 1) γ``), computed independently so the loop vectorises; the
+    state is then advanced past them.
     """
     s0 = state[i]
     n = out.shape[0]
-    n_draws = (n + 1) // 2
-    for j in range(n // 2):
-        lo, hi = _two_normals(s0 + np.uint64(j + 1) * _GOLDEN)
-        out[2 * j] = lo
-        out[2 * j + 1] = hi
-    if n % 2 == 1:
-        lo, hi = _two_normals(s0 + np.uint64(n_draws) * _GOLDEN)
-        out[n - 1] = lo
+    n_draws = (n + 3) // 4
+    for j in range(n // 4):
+        b = _mix(s0 + np.uint64(j + 1) * _GOLDEN)
+        t = (b & _M8x) + ((b >> _S8) & _M8x)  # four 16-bit lanes, each a sum of 2 bytes
+        out[4 * j] = (float(np.int64(t & _M16)) - 255.0) * _TRI_SCALE
+        out[4 * j + 1] = (float(np.int64((t >> _S16) & _M16)) - 255.0) * _TRI_SCALE
+        out[4 * j + 2] = (float(np.int64((t >> _S32) & _M16)) - 255.0) * _TRI_SCALE
+        out[4 * j + 3] = (float(np.int64(t >> _S48)) - 255.0) * _TRI_SCALE
+    if n % 4:
+        b = _mix(s0 + np.uint64(n_draws) * _GOLDEN)
+        t = (b & _M8x) + ((b >> _S8) & _M8x)
+        for k in range(n % 4):
+            out[4 * (n // 4) + k] = (float(np.int64((t >> np.uint64(16 * k)) & _M16)) - 255.0) * _TRI_SCALE
     state[i] = s0 + np.uint64(n_draws) * _GOLDEN
 
 
@@ -349,25 +372,30 @@ def _weighted_moments(p: np.ndarray, r: int, w: np.ndarray, inv: float, mean: np
 
 
 @njit(cache=True, fastmath=True)
-def _systematic_indices(cum: np.ndarray, u0: float, idx: np.ndarray) -> None:
+def _systematic_indices(w: np.ndarray, inv: float, u0: float, idx: np.ndarray) -> None:
     """Parents of systematic resampling, without a data-dependent branch.
 
-    Pointer ``i`` at ``(i + u0)/N`` picks the first ``j`` with ``cum[j] > (i + u0)/N``,
-    i.e. ``idx[i] = #{j : c_j <= i}`` with ``c_j = ceil(N cum[j] − u0)`` the number
-    of pointers below ``cum[j]``: a histogram of ``c_j`` and a prefix sum.
+    Pointer ``i`` at ``(i + u0)/N`` picks the first ``j`` whose cumulative weight
+    ``C_j = inv Σ_{l≤j} w_l`` exceeds it, i.e. ``idx[i] = #{j : c_j <= i}`` with
+    ``c_j = ceil(N C_j − u0)`` the number of pointers below ``C_j``: a histogram of
+    ``c_j`` and a prefix sum.
     """
-    n = cum.shape[0]
+    n = w.shape[0]
     for i in range(n):
         idx[i] = 0
+    run = 0.0
+    scale = n * inv
     for j in range(n):
-        c = math.ceil(n * cum[j] - u0)
-        c = 0 if c < 0 else c
-        if c < n:
+        run += w[j]
+        c = math.ceil(run * scale - u0)
+        if 0 <= c < n:
             idx[int(c)] += 1
-    run = 0
+        elif c < 0:
+            idx[0] += 1
+    total = 0
     for i in range(n):
-        run += idx[i]
-        idx[i] = run if run < n else n - 1
+        total += idx[i]
+        idx[i] = total if total < n else n - 1
 
 
 @njit(cache=True, fastmath=True)
@@ -396,12 +424,8 @@ def _resample_run(
     _weighted_moments(p, r, cum, inv, mean, cov)
     c = np.empty((6, 6))
     _cholesky6(cov, c)
-    run = 0.0
-    for i in range(n):
-        run += cum[i]
-        cum[i] = run * inv
-    _systematic_indices(cum, uniform(rng, r), idx)
-    fill_normals(rng, r, z)
+    _systematic_indices(cum, inv, uniform(rng, r), idx)
+    fill_kernel_noise(rng, r, z)
     # x' = a x_parent + (1 − a) μ + h C z, written out for the lower-triangular C
     h00, h10, h11 = h * c[0, 0], h * c[1, 0], h * c[1, 1]
     h20, h21, h22 = h * c[2, 0], h * c[2, 1], h * c[2, 2]
@@ -468,7 +492,7 @@ def _init_kernel(
     n_runs, d, n = p.shape
     z = np.empty((1, d * n))
     for r in range(n_runs):
-        fill_normals(rng, r, z[0])
+        fill_kernel_noise(rng, r, z[0])
         for k in range(d):
             sd = sd_p if k < 3 else sd_v
             c = first[r, k]
@@ -503,7 +527,7 @@ def _update_run(
     lwr = lw[r]
     if qp > 0.0 or qv > 0.0:
         span = math.sqrt(n_obs * dt)
-        fill_normals(rng, r, z[0])
+        fill_kernel_noise(rng, r, z[0])
         for k in range(6):
             sd = (qp if k < 3 else qv) * span
             pk = p[r, k]
@@ -564,6 +588,7 @@ def _update_run(
         for i in range(n):
             lwr[i] -= ik[i]
         rem = 1.0
+        step = rem
         for stage in range(_MAX_STAGES):
             e_rem = _ess_phi(lwr, ik, rem, wk, acc)
             if e_rem >= need or stage == _MAX_STAGES - 1:
@@ -574,15 +599,28 @@ def _update_run(
                     _resample_run(r, p, lw, rng, a, h, scratch[0], wk, z[0], idx, n_res)
                     ess_out[r] = n
                 break
-            lo = 0.0
-            hi = rem
-            for _ in range(_BISECT):
-                mid = 0.5 * (lo + hi)
-                if _ess_phi(lwr, ik, mid, wk, acc) >= need:
-                    lo = mid
-                else:
-                    hi = mid
-            phi = lo if lo > 0.0 else hi
+            # the admissible exponent can be many decades below 1 (prior/likelihood
+            # variance ratio 10^4 needs φ ~ 1e-4), so search it on a log scale first:
+            # halve from a cap (4 × the previous stage's step) until the ESS holds,
+            # then bisect between that and twice it
+            hi = min(rem, 4.0 * step)
+            if _ess_phi(lwr, ik, hi, wk, acc) >= need:
+                phi = hi
+            else:
+                lo = hi
+                for _ in range(_HALVINGS):
+                    lo *= 0.5
+                    if _ess_phi(lwr, ik, lo, wk, acc) >= need:
+                        break
+                hi = min(2.0 * lo, rem)
+                for _ in range(_BISECT):
+                    mid = 0.5 * (lo + hi)
+                    if _ess_phi(lwr, ik, mid, wk, acc) >= need:
+                        lo = mid
+                    else:
+                        hi = mid
+                phi = lo
+            step = phi
             for i in range(n):
                 lwr[i] += phi * ik[i]
             _resample_run(r, p, lw, rng, a, h, scratch[0], wk, z[0], idx, n_res)
@@ -596,28 +634,50 @@ def _update_run(
         x2[i] += u2[i] * tau
 
 
-@njit(cache=True)
-def _update_serial(
+@njit(cache=True, nogil=True)
+def _update_kernel(
     p: np.ndarray, lw: np.ndarray, rng: np.ndarray, obs: np.ndarray, dt: float,
     ip: float, iv: float, qp: float, qv: float, thr: float, collapse: float, a: float, h: float,
     hist: np.ndarray, n_res: np.ndarray, ess_out: np.ndarray,
 ) -> None:
-    """All runs, one after the other."""
+    """All runs of the given arrays, one after the other (releases the GIL)."""
     for r in range(p.shape[0]):
-        _update_run(r, p, lw, rng, obs, dt, ip, iv, qp, qv, thr, collapse, a, h,
-                    hist, n_res, ess_out)
+        _update_run(r, p, lw, rng, obs, dt, ip, iv, qp, qv, thr, collapse, a, h, hist, n_res, ess_out)
 
 
-@njit(cache=True, parallel=True)
-def _update_parallel(
-    p: np.ndarray, lw: np.ndarray, rng: np.ndarray, obs: np.ndarray, dt: float,
-    ip: float, iv: float, qp: float, qv: float, thr: float, collapse: float, a: float, h: float,
-    hist: np.ndarray, n_res: np.ndarray, ess_out: np.ndarray,
-) -> None:
-    """All runs, spread over numba's threads (a run never spans two threads)."""
-    for r in prange(p.shape[0]):
-        _update_run(r, p, lw, rng, obs, dt, ip, iv, qp, qv, thr, collapse, a, h,
-                    hist, n_res, ess_out)
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def _pool() -> ThreadPoolExecutor:
+    """A process-wide pool for `ParticleFilter(parallel=True)` (created on first use)."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="workbench-pf")
+        return _POOL
+
+
+@njit(cache=True, fastmath=True)
+def _exp_weights(lw: np.ndarray, out: np.ndarray, normalise: bool) -> None:
+    """``out = exp(lw − max)`` per run, optionally normalised to sum 1.
+
+    Uses the vectorised ``exp`` (relative error ~3e-7; weights below e^-40 of the
+    best, i.e. 4e-18, are raised to that): 3× faster than ``np.exp`` here.
+    """
+    acc = np.empty(_LANES)
+    for r in range(lw.shape[0]):
+        row = lw[r]
+        m = _lane_max(row, acc)
+        s = 0.0
+        for i in range(row.shape[0]):
+            v = _fexp(row[i] - m)
+            out[r, i] = v
+            s += v
+        if normalise:
+            inv = 1.0 / s
+            for i in range(row.shape[0]):
+                out[r, i] *= inv
 
 
 @njit(cache=True, fastmath=True)
@@ -643,6 +703,21 @@ def _history_loglik_kernel(p: np.ndarray, hist: np.ndarray, ip: float, iv: float
             out[r, i] = -(ip * q + iv * s)
 
 
+@njit(cache=True)
+def _max_likelihood_kernel(p: np.ndarray, hist: np.ndarray, ip: float, iv: float, out: np.ndarray) -> None:
+    """``out[r]`` = the particle of run ``r`` with the highest history log-likelihood."""
+    n_runs, d, n = p.shape
+    ll = np.empty((1, n))
+    for r in range(n_runs):
+        _history_loglik_kernel(p[r: r + 1], hist[r: r + 1], ip, iv, ll)
+        best = 0
+        for i in range(1, n):
+            if ll[0, i] > ll[0, best]:
+                best = i
+        for k in range(d):
+            out[r, k] = p[r, k, best]
+
+
 # --- the estimator ----------------------------------------------------------------------
 class ParticleFilter:
     """Bootstrap particle filter over ``(L, V)``, batched over ``R`` independent runs.
@@ -650,10 +725,11 @@ class ParticleFilter:
     Args:
         params: Filter settings.
         rng: Per-run rng states, ``(R,)`` uint64 (copied; see `rng`).
-        parallel: Spread runs over numba's threads (results are identical either way).
+        parallel: Split the runs over a thread pool (one block per CPU); the kernel
+            releases the GIL.  Results are bit-identical either way.
     """
 
-    default_resolution: float = 0.25
+    default_resolution: float = 0.3
     """Cell size (m) at which `workbench.estimation.hypotheses` merges particles."""
 
     def __init__(self, params: FilterParams, rng: np.ndarray, *, parallel: bool = False) -> None:
@@ -711,8 +787,15 @@ class ParticleFilter:
     @property
     def weights(self) -> np.ndarray:
         """Normalised weights ``(R, N)``, each row summing to 1."""
-        w = np.exp(self._lw - self._lw.max(axis=1, keepdims=True))
-        return w / w.sum(axis=1, keepdims=True)
+        w = np.empty_like(self._lw)
+        _exp_weights(self._lw, w, True)
+        return w
+
+    def _hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(particles (R, 6, N), weights (R, N), count (R,), ML (R, 6))`` for `hypothesis_set`."""
+        w = np.empty_like(self._lw)
+        _exp_weights(self._lw, w, False)
+        return self._p, w, self.count, self.max_likelihood()
 
     # -- filtering
     def initialise(self, first_obs: np.ndarray) -> None:
@@ -754,10 +837,22 @@ class ParticleFilter:
         if not np.all(np.isfinite(ob)):
             raise ParameterError("obs", "non-finite values", "finite numbers")
         prm = self.params
-        kernel = _update_parallel if self.parallel else _update_serial
-        kernel(self._p, self._lw, self.rng, ob, dt, self._ip, self._iv,
-               prm.process_noise_pos, prm.process_noise_vel, prm.ess_threshold,
-               prm.collapse_threshold, self._a, self._h, self._hist, self.n_resamples, self.ess)
+        consts = (dt, self._ip, self._iv, prm.process_noise_pos, prm.process_noise_vel,
+                  prm.ess_threshold, prm.collapse_threshold, self._a, self._h)
+        workers = min(self.n_runs, os.cpu_count() or 1) if self.parallel else 1
+        if workers <= 1:
+            _update_kernel(self._p, self._lw, self.rng, ob, *consts, self._hist, self.n_resamples, self.ess)
+        else:
+            # contiguous blocks of runs on threads: the same compiled kernel on views
+            # of the same arrays, so results are bit-identical to the serial call
+            edges = np.linspace(0, self.n_runs, workers + 1).astype(int)
+            jobs = [
+                _pool().submit(_update_kernel, self._p[a:b], self._lw[a:b], self.rng[a:b], ob[a:b], *consts,
+                               self._hist[a:b], self.n_resamples[a:b], self.ess[a:b])
+                for a, b in zip(edges[:-1], edges[1:]) if b > a
+            ]
+            for job in jobs:
+                job.result()
         self.time += ob.shape[1] * dt
 
     # -- read-outs
@@ -786,5 +881,6 @@ class ParticleFilter:
         The full-history likelihood (`history_log_likelihood`) is well defined
         at any time and is what "maximum likelihood" means for the leader.
         """
-        idx = np.argmax(self.history_log_likelihood(), axis=1)
-        return self._p[np.arange(self.n_runs), :, idx].copy()
+        out = np.empty((self.n_runs, STATE_DIM))
+        _max_likelihood_kernel(self._p, self._hist, self._ip, self._iv, out)
+        return out
