@@ -86,6 +86,7 @@ class Estimator:
         self._hyp_params = HypothesisParams(share=e.weight_share, n_l_max=e.n_l_max)
         self.first_observation: np.ndarray | None = None
         self._truth = np.zeros((self.n_runs, 6))
+        self._alive = np.arange(self.n_runs)  # runs the estimator still tracks
         self._t_est = 0.0  # time the estimator's positions refer to, s
         self._t_seen = 0.0  # last sensor instant digested, s
 
@@ -112,18 +113,43 @@ class Estimator:
         """
         times = observation_times(self._t_seen, t_end, self.rate)
         truth_end = np.asarray(final_leader[:, :6], dtype=np.float64)
+        alive = self._alive
         if times.size:
             pos, vel = self._true_leader(log, times, truth_end, t_end)
             if self.filter is not None:
-                obs = observe(pos, vel, self.sensor_rng, sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)
+                obs = observe(pos[alive], vel[alive], self._sensor_rng_alive(),
+                              sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)
                 self.filter.update(obs, 1.0 / self.rate)
                 self._t_est = float(times[-1])
             self._t_seen = float(times[-1])
         self._truth = truth_end.copy()
         if self.paper is not None:
             # the paper's simulated sensor converges once per planning iteration
-            self.paper.update(self._truth, t_end - self._t_est)
+            self.paper.update(self._truth[alive], t_end - self._t_est)
             self._t_est = t_end
+
+    def retire(self, active: np.ndarray) -> None:
+        """Stop estimating for runs that ended (``active`` (R,) is False for them).
+
+        Compacts the estimator once half of its runs have ended, since a batch flies
+        on until its slowest run is done (copying costs less than the dead runs' work).
+        """
+        keep = np.flatnonzero(active[self._alive])
+        if keep.size == self._alive.size or keep.size > 0.5 * self._alive.size or keep.size == 0:
+            return
+        est = self.filter if self.filter is not None else self.paper
+        if est is not None:
+            est.keep_runs(keep)
+        # the sensor streams of the kept runs carry on where they were
+        self.sensor_rng[self._alive[keep]] = self._sensor_rng_alive()[keep]
+        self._alive = self._alive[keep]
+        self._sensor_alive = None
+
+    def _sensor_rng_alive(self) -> np.ndarray:
+        """The alive runs' sensor streams, one contiguous array advanced in place."""
+        if getattr(self, "_sensor_alive", None) is None or self._sensor_alive.shape[0] != self._alive.size:
+            self._sensor_alive = np.ascontiguousarray(self.sensor_rng[self._alive])
+        return self._sensor_alive
 
     def hypotheses(self, t: float) -> Hypotheses:
         """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time)."""
@@ -137,16 +163,34 @@ class Estimator:
         est = self.filter if self.filter is not None else self.paper
         hs = top_hypotheses(est, self._hyp_params)
         dt = t - self._t_est
-        pos = hs.positions + hs.velocities * dt
-        ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
-        return Hypotheses(
-            positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid, n_l=hs.n_l, ml=ml,
-        )
+        alive = self._alive
+        if alive.size == self.n_runs:
+            pos = hs.positions + hs.velocities * dt
+            ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
+            return Hypotheses(positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid,
+                              n_l=hs.n_l, ml=ml)
+        # ended runs get an empty set: the selector plans nothing for them
+        n = hs.positions.shape[1]
+        pos = np.zeros((self.n_runs, n, 3))
+        vel = np.zeros((self.n_runs, n, 3))
+        w = np.zeros((self.n_runs, n))
+        valid = np.zeros((self.n_runs, n), dtype=bool)
+        n_l = np.zeros(self.n_runs, dtype=np.int64)
+        ml = np.zeros((self.n_runs, 6))
+        pos[alive] = hs.positions + hs.velocities * dt
+        vel[alive] = hs.velocities
+        w[alive] = hs.weights
+        valid[alive] = hs.valid
+        n_l[alive] = hs.n_l
+        ml[alive] = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
+        return Hypotheses(positions=pos, velocities=vel, weights=w, valid=valid, n_l=n_l, ml=ml)
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Up to ``k`` particles of run 0 at the estimator's time: positions (k, 3), weights (k,)."""
         if self.kind == "exact":
             return self._truth[:1, :3].copy(), np.ones(1)
+        if self._alive.size == 0 or self._alive[0] != 0:
+            return np.zeros((0, 3)), np.zeros(0)  # run 0 has ended and is no longer tracked
         est = self.filter if self.filter is not None else self.paper
         parts = np.asarray(est.particles[0])
         w = np.asarray(est.weights[0])

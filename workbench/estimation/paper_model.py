@@ -231,6 +231,15 @@ class PaperModel:
             raise ParameterError("true_state", t.shape, f"finite, shape ({self.n_runs}, 6)")
         return t
 
+    def keep_runs(self, runs: np.ndarray) -> None:
+        """Drop every run but ``runs`` (indices into the current batch, ascending)."""
+        idx = np.asarray(runs, dtype=np.int64)
+        self._e = np.ascontiguousarray(self._e[idx])
+        self._truth = np.ascontiguousarray(self._truth[idx])
+        self._lw = np.ascontiguousarray(self._lw[idx])
+        self._count = self._count[idx].copy()
+        self.rng = np.ascontiguousarray(self.rng[idx])
+
     def initialise(self, true_state: np.ndarray) -> None:
         """Draw the initial set around the true leader state.
 

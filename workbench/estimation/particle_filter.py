@@ -756,6 +756,20 @@ class ParticleFilter:
         self._h = params.bandwidth()
         self._a = math.sqrt(1.0 - self._h * self._h)
 
+    def keep_runs(self, runs: np.ndarray) -> None:
+        """Drop every run but ``runs`` (indices into the current batch, ascending).
+
+        A mission batch stops estimating for runs that have docked; each run's stream
+        is its own, so the kept runs go on exactly as before.
+        """
+        idx = np.asarray(runs, dtype=np.int64)
+        self._p = np.ascontiguousarray(self._p[idx])
+        self._lw = np.ascontiguousarray(self._lw[idx])
+        self._hist = np.ascontiguousarray(self._hist[idx])
+        self.rng = np.ascontiguousarray(self.rng[idx])
+        self.n_resamples = self.n_resamples[idx].copy()
+        self.ess = self.ess[idx].copy()
+
     # -- sizes and views
     @property
     def n_runs(self) -> int:

@@ -10,14 +10,22 @@ instant, evaluated in closed form.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
-from scipy.signal import savgol_filter
+from scipy.ndimage import convolve1d
+from scipy.signal import savgol_coeffs
 
 from workbench.planning.reference import I_C, I_SQRTQ, I_T0, I_TI, S_UHAT
 
 SNAP_WINDOW_S = 0.3
 """Savitzky–Golay window for the flown snap, s (15 samples at 50 Hz)."""
+
+
+@lru_cache(maxsize=32)
+def _second_derivative_filter(window: int, poly: int, dt: float) -> np.ndarray:
+    """Savitzky–Golay coefficients for the 2nd derivative (computed once per grid)."""
+    return savgol_coeffs(window, poly, deriv=2, delta=dt, use="conv")
 
 
 def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
@@ -35,7 +43,9 @@ def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
     if win > n:
         win = n if n % 2 == 1 else n - 1
     poly = min(3, win - 1)
-    d2 = savgol_filter(accel[:, :2], win, poly, deriv=2, delta=dt, axis=0, mode="interp")
+    coeffs = _second_derivative_filter(win, poly, round(dt, 12))
+    # edges: hold the end values (the derivative there is of the fitted interior)
+    d2 = convolve1d(accel[:, :2], coeffs, axis=0, mode="nearest")
     return np.linalg.norm(d2, axis=1)
 
 

@@ -212,6 +212,7 @@ def run_missions(
         n = min(period_steps, total_steps - step)
         seg = flight.advance(n)
         step += n
+        estimator.retire(flight.active)
         estimator.observe_segment(seg, t_end=step * dt, final_leader=flight.leader_state)
         first = False
         if progress is not None:
