@@ -21,14 +21,20 @@ from workbench.control import (
     lqr_gain,
 )
 from workbench.control.attitude import (
+    C_A_ACH,
+    C_BIAS,
     C_INIT,
+    C_OBS_INIT,
     C_ROLL_D,
     C_T_ACT,
     C_T_CMD,
     N_CTRL,
     attitude_pid,
+    force_setpoints,
+    g_kin_force,
     motor_thrust,
 )
+from workbench.control.disturbance import bias_gain, bias_update, record_achieved
 from workbench.dynamics import VehicleParams, quat_from_euler, trim_state
 from workbench.dynamics.rigid_body import STATE_SIZE, body_z, euler_zyx, rk4_step
 from workbench.errors import ParameterError
@@ -232,3 +238,74 @@ def test_motor_lag_first_order() -> None:
     c2 = np.zeros(N_CTRL)
     c2[C_T_CMD] = 10.0
     assert motor_thrust(c2, PAR, 0.002) == 10.0  # no lag by default
+
+
+# --- disturbance observer ------------------------------------------------------------------
+
+
+def test_bias_observer_error_decays_with_its_time_constant() -> None:
+    # an ideal double integrator with a constant disturbance and random commands: the
+    # estimation error must shrink by exactly (1 − α) per control step, whatever u does
+    rng = np.random.default_rng(2)
+    tau, period = 0.4, 0.02
+    par = VehicleParams(bias_tau=tau).pack()
+    alpha = bias_gain(period, tau)
+    assert alpha == pytest.approx(1.0 - math.exp(-period / tau))
+    d = np.array([-1.3, 0.4, 0.25])
+    v = np.array([2.0, -1.0, 0.0])
+    c = np.zeros(N_CTRL)
+    errs = []
+    for k in range(80):
+        bias_update(c, v[0], v[1], v[2], par, period)
+        if k >= 1:
+            errs.append(np.linalg.norm(c[C_BIAS : C_BIAS + 3] - d))
+        else:
+            assert c[C_OBS_INIT] == 1.0 and np.all(c[C_BIAS : C_BIAS + 3] == 0.0)
+        a = rng.normal(scale=3.0, size=3)
+        c[C_A_ACH : C_A_ACH + 3] = a
+        v = v + period * (a + d)
+    ratio = np.array(errs[1:]) / np.array(errs[:-1])
+    np.testing.assert_allclose(ratio, 1.0 - alpha, rtol=1e-9)
+    # n updates (the first at the second control step) leave (1 − α)^n = e^(−nT/τ) of the
+    # initial error: after 3τ, e^-3
+    n3 = int(round(3 * tau / period))
+    assert errs[n3 - 1] == pytest.approx(np.linalg.norm(d) * math.exp(-3.0), rel=1e-9)
+
+
+def test_bias_observer_off_and_clamped() -> None:
+    period = 0.02
+    c = np.zeros(N_CTRL)
+    off = VehicleParams(bias_tau=0.0).pack()
+    bias_update(c, 1.0, 2.0, 3.0, off, period)
+    bias_update(c, 9.0, 9.0, 9.0, off, period)
+    assert np.all(c == 0.0)  # off: no state touched at all
+    p = VehicleParams(bias_tau=0.01)  # nearly dead-beat, so one huge jump hits the bound
+    par = p.pack()
+    bias_update(c, 0.0, 0.0, 0.0, par, period)
+    bias_update(c, 1e3, 0.0, -1e3, par, period)
+    assert np.linalg.norm(c[C_BIAS : C_BIAS + 3]) == pytest.approx(p.thrust_max / p.mass)
+    bias_update(c, np.nan, 0.0, 0.0, par, period)
+    assert np.all(c[C_BIAS : C_BIAS + 3] == 0.0)  # a NaN sample does not poison d̂
+
+
+def test_achieved_acceleration_is_the_clamped_command() -> None:
+    c = np.zeros(N_CTRL)
+    # within the limits the achieved acceleration is the command itself
+    f = g_kin_force(1.0, -0.5, 0.7, 0.0, 0.0, 0.0, PAR)
+    record_achieved(c, *f, 0.0, 0.0, 0.0, PAR)
+    np.testing.assert_allclose(c[C_A_ACH : C_A_ACH + 3], [1.0, -0.5, 0.7], atol=1e-12)
+    # beyond the tilt limit it is what the clamped thrust vector gives, horizontally g·tan
+    f = g_kin_force(30.0, 0.0, 0.0, 0.0, 0.0, 0.0, PAR)
+    record_achieved(c, *f, 0.0, 0.0, 0.0, PAR)
+    np.testing.assert_allclose(
+        c[C_A_ACH : C_A_ACH + 3], [GRAVITY * math.tan(P.max_tilt), 0.0, 0.0], atol=1e-9
+    )
+    # a drag-compensating vehicle's feed-forward is its own model, not part of the command
+    comp = VehicleParams(drag_compensation=True).pack()
+    f = g_kin_force(0.5, 0.0, 0.0, 4.0, 0.0, 0.0, comp)
+    record_achieved(c, *f, 4.0, 0.0, 0.0, comp)
+    np.testing.assert_allclose(c[C_A_ACH : C_A_ACH + 3], [0.5, 0.0, 0.0], atol=1e-12)
+    # and g_kin is g_kin_force followed by force_setpoints
+    assert g_kin(2.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.3, PAR) == pytest.approx(
+        force_setpoints(*g_kin_force(2.0, 1.0, -1.0, 0.0, 0.0, 0.0, PAR), 0.3)
+    )

@@ -45,6 +45,10 @@ def test_defaults_match_spec() -> None:
     assert packed[vp.P_ATT_KD] == p.att_kd
     assert packed[vp.P_DRAG_COMP] == 0.0
     assert VehicleParams(drag_compensation=True).pack()[vp.P_DRAG_COMP] == 1.0
+    # the follower has no drag model but estimates its disturbance by default (0.5 s); 0 = off
+    assert p.bias_tau == vp.DEFAULT_BIAS_TAU == 0.5
+    assert packed[vp.P_BIAS_TAU] == 0.5
+    assert VehicleParams(bias_tau=0).pack()[vp.P_BIAS_TAU] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -61,6 +65,8 @@ def test_defaults_match_spec() -> None:
         ("att_kp", 0.0),
         ("att_filter_n", float("nan")),
         ("motor_tau", -0.01),
+        ("bias_tau", -0.1),
+        ("bias_tau", float("nan")),
         ("inertia", (0.01, 0.0, 0.01)),
         ("inertia", (0.01, 0.01)),
         ("mass", "heavy"),

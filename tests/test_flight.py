@@ -19,11 +19,15 @@ from workbench.mission.flight import (
     STATUS_NONFINITE,
     STATUS_STOPPED,
     FlightBatch,
+    FlightLog,
     straight_line_path,
 )
+from workbench.planning import plan_interception
 from workbench.planning.reference import PATH_SIZE, reference_at
 
 NO_DRAG = VehicleParams(drag_coefficient=0.0)
+BLIND = VehicleParams(bias_tau=0.0)
+"""SPEC's drag-blind follower: no drag model and no disturbance observer."""
 
 
 def two_phase_path(
@@ -108,18 +112,87 @@ def test_straight_line_without_drag_converges_to_zero_error() -> None:
     np.testing.assert_allclose(lg.ref_v[0, -1], [4.0, 0.0, 0.0])
 
 
-def test_unmodelled_drag_gives_the_predicted_trailing_error() -> None:
-    # the follower never compensates drag (paper §IV): at constant speed the LQR settles
-    # where kp·e = k_d v²/m (velocity error 0)
-    p = VehicleParams()
+def _cruise(follower: VehicleParams, n_steps: int = 15_000) -> FlightLog:
+    """Follower in trim at 4 m/s along x, tracking the straight line it starts on."""
     fb = FlightBatch(
-        [0.0, 0.0, 10.0], [0.0, 500.0, 10.0], [0.0, 0.0, 0.0], follower_velocity=[4.0, 0.0, 0.0]
+        [0.0, 0.0, 10.0],
+        [0.0, 500.0, 10.0],
+        [0.0, 0.0, 0.0],
+        follower=follower,
+        follower_velocity=[4.0, 0.0, 0.0],
     )
     fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [4.0, 0.0, 0.0]))
-    lg = fb.advance(15_000)
+    return fb.advance(n_steps)
+
+
+def test_unmodelled_drag_gives_the_predicted_trailing_error() -> None:
+    # without the disturbance observer the follower never compensates drag (paper §IV): at
+    # constant speed the LQR settles where kp·e = k_d v²/m (velocity error 0)
+    p = BLIND
+    lg = _cruise(p)
     kp = axis_gains(lqr_gain(0.02))[0, 0]
     lag = p.drag_coefficient * 16.0 / p.mass / kp
+    assert lag > 1.5
     assert lg.ref_p[0, -1, 0] - lg.follower_p[0, -1, 0] == pytest.approx(lag, rel=0.02)
+    np.testing.assert_array_equal(lg.bias, 0.0)
+
+
+def test_disturbance_observer_removes_the_drag_trailing_error() -> None:
+    lg = _cruise(VehicleParams())  # drag 0.1, observer on (default bias_tau)
+    t = lg.time[0]
+    err = np.linalg.norm(lg.follower_p[0] - lg.ref_p[0], axis=1)
+    # d̂ starts at 0, so the follower first sags back (≈ 0.3 m at 2.5 s) and then recovers
+    assert np.max(err) < 0.5
+    assert np.max(err[t >= 12.0]) < 0.02
+    assert err[-1] < 1e-3
+
+
+def test_bias_estimate_converges_to_the_drag_acceleration() -> None:
+    p = VehicleParams()
+    lg = _cruise(p, 7_500)  # 15 s
+    t = lg.time[0]
+    v = lg.follower_v[0]
+    drag = -p.drag_coefficient * np.linalg.norm(v, axis=1)[:, None] * v / p.mass
+    b = lg.bias[0]
+    assert np.all(b[0] == 0.0)  # starts at 0: the controller does not know the drag
+    late = t >= 10.0
+    assert np.all(np.abs(b[late, 0] / drag[late, 0] - 1.0) < 0.03)
+    assert np.max(np.abs(b[late, 1:])) < 0.01
+    assert b[-1, 0] == pytest.approx(-p.drag_coefficient * 16.0 / p.mass, rel=0.005)
+    # before that, d̂ follows what actually acts besides the command: drag plus the slow
+    # tail (pole ≈ −0.35 rad/s) of the attitude PID's response, which makes it overshoot
+    # the drag alone by up to ~10 % around t = 5 s
+    effective = lg.follower_a[0] - lg.u[0]
+    assert np.max(np.linalg.norm(b - effective, axis=1)[t >= 4.0]) < 0.06
+    # a faster observer gets there sooner
+    lf = _cruise(VehicleParams(bias_tau=0.3), 1_500)
+    vf = lf.follower_v[0]
+    drag_f = -p.drag_coefficient * np.linalg.norm(vf, axis=1)[:, None] * vf / p.mass
+    k = int(round(2.0 / 0.02))
+    assert abs(lf.bias[0, k, 0] / drag_f[k, 0] - 1.0) < 0.5 * abs(b[k, 0] / drag[k, 0] - 1.0)
+
+
+def test_observer_does_not_mistake_clamping_for_a_disturbance() -> None:
+    # a 30 m step with no drag: u ≈ kp·30 ≈ 33 m/s² but the tilt clamp delivers g·tan 35°
+    # ≈ 6.9 m/s².  Fed the unclamped u, d̂ would run to its bound (≈ 19.6 m/s²)
+    fb = FlightBatch([0.0, 0.0, 10.0], [0.0, 500.0, 10.0], [0.0, 0.0, 0.0], follower=NO_DRAG)
+    fb.set_follower_paths(straight_line_path([30.0, 0.0, 10.0], [0.0, 0.0, 0.0]))
+    lg = fb.advance(10_000)  # 20 s
+    assert np.max(np.abs(lg.u[0, :, 0])) > 30.0
+    assert np.max(lg.tilt_cmd[0]) == pytest.approx(math.radians(35.0))
+    # what remains is the attitude loop's lag behind the command, seen as a disturbance
+    # (≈ 2.7 m/s² at the start and end of the saturated dash), decaying with that loop
+    assert np.max(np.linalg.norm(lg.bias[0], axis=1)) < 4.0
+    assert np.linalg.norm(lg.bias[0, -1]) < 0.01
+    assert np.linalg.norm(lg.follower_p[0, -1] - [30.0, 0.0, 10.0]) < 0.01
+
+
+def test_drag_compensating_vehicle_observes_no_disturbance() -> None:
+    # the leader's drag feed-forward is part of its own model, so an observer on top of it
+    # finds nothing to estimate (no double compensation)
+    lg = _cruise(VehicleParams(drag_compensation=True, bias_tau=0.5), 5_000)
+    assert np.max(np.abs(lg.bias[0])) < 1e-3
+    assert np.max(np.linalg.norm(lg.follower_p[0] - lg.ref_p[0], axis=1)) < 1e-3
 
 
 def _leader_track(mode: str, leader: VehicleParams | None = None) -> np.ndarray:
@@ -140,7 +213,7 @@ def test_simulated_leader_matches_kinematic_leader() -> None:
     assert sim.shape == kin.shape == (1000, 3)
     assert np.max(np.linalg.norm(sim - kin, axis=1)) < 0.03
     # without drag feed-forward the same leader trails by metres: the comparison is real
-    lazy = _leader_track("simulated", VehicleParams(drag_compensation=False))
+    lazy = _leader_track("simulated", VehicleParams(drag_compensation=False, bias_tau=0.0))
     assert np.linalg.norm(lazy[-1] - kin[-1]) > 1.0
 
 
@@ -247,8 +320,11 @@ def _replanned_flight(
 def test_batched_run_equals_one_by_one() -> None:
     r = 5
     f0, l0, v, _ = _batch_inputs(r)
-    # mixed vehicles: the drag-free ones dock (runs stop at different times), the others not
-    followers = [NO_DRAG, VehicleParams(), NO_DRAG, VehicleParams(motor_tau=0.03), NO_DRAG]
+    # mixed vehicles: the drag-free ones dock (runs stop at different times), the drag-blind
+    # ones without an observer not
+    followers = [
+        NO_DRAG, BLIND, VehicleParams(), VehicleParams(motor_tau=0.03, bias_tau=0.0), NO_DRAG
+    ]
     batch = _replanned_flight(f0, l0, v, parallel=True, chunks=12, chunk=500, follower=followers)
     for i in range(r):
         sl = slice(i, i + 1)
@@ -297,14 +373,22 @@ def test_quaternion_unit_in_aggressive_full_loop() -> None:
 
 def test_logged_acceleration_matches_velocity_change() -> None:
     fb = FlightBatch([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0], leader_mode="kinematic")
-    row, _ = two_phase_path([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0])
+    row, t_f = two_phase_path([-10.0, 3.0, 12.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0])
     fb.set_follower_paths(row)
     lg = fb.advance(2000)
+    assert lg.valid[0].all()
     dv = np.diff(lg.follower_v[0], axis=0) / 0.02
     a_mid = 0.5 * (lg.follower_a[0, 1:] + lg.follower_a[0, :-1])
     scale = np.max(np.abs(dv))
     assert scale > 1.0
-    assert np.max(np.abs(dv - a_mid)) < 0.05 * scale
+    # the trapezoid rule needs a smooth thrust: skip the control steps next to the path's
+    # kinks (P̈ jumps at t_i and t_f, so the command, and the logged acceleration, step)
+    t = lg.time[0, :-1]
+    smooth = np.ones(t.size, dtype=bool)
+    for kink in (row[1], t_f):
+        smooth &= np.abs(t + 0.01 - kink) > 0.03
+    assert smooth.sum() >= t.size - 6
+    assert np.max(np.abs(dv - a_mid)[smooth]) < 0.05 * scale
 
 
 def test_divergence_and_nonfinite_stop_runs() -> None:
@@ -362,3 +446,57 @@ def test_log_every_subsamples_and_zero_disables() -> None:
     assert off.log.data.shape == (2, 0, N_LOG)
     np.testing.assert_array_equal(sub.log.data, full.log.data[:, ::5])
     np.testing.assert_array_equal(off.state, full.state)  # logging never changes the flight
+
+
+def _docking_with_replanning(
+    follower: VehicleParams, f0: np.ndarray, fv: np.ndarray, v: np.ndarray, t_max: float = 20.0
+) -> FlightBatch:
+    """Re-plan every 1 s from the follower's state (w1 1.5, w2 1.8, R_s 1.5, q 1, LOS fixed)."""
+    r = f0.shape[0]
+    l0 = np.tile([0.0, 0.0, 10.0], (r, 1))
+    lv = np.tile(v, (r, 1))
+    fb = FlightBatch(f0, l0, v, follower=follower, follower_velocity=fv)
+    los = (l0 - f0) / np.linalg.norm(l0 - f0, axis=1)[:, None]  # fixed at t = 0
+    while fb.active.any() and fb.time < t_max - 1e-9:
+        plan = plan_interception(
+            fb.follower_state[:, 0:3].copy(),
+            fb.leader_state[:, 0:3].copy(),
+            lv,
+            w1=1.5,
+            w2=1.8,
+            r_s=1.5,
+            q=1.0,
+            approach=los,
+            follower_velocity=fb.follower_state[:, 3:6].copy(),
+            t0=fb.time,
+        )
+        fb.set_follower_paths(plan.packed)
+        fb.advance(500)
+    return fb
+
+
+def test_replanned_docking_against_drag_needs_the_observer() -> None:
+    # SPEC's default drag (0.1), leader at 4 m/s, follower ~6 m away, from rest and in trim
+    v = np.array([4.0, 0.0, 0.0])
+    starts = np.array(
+        [
+            [-6.0, 0.0, 10.0],
+            [6.0, 0.0, 10.0],
+            [0.0, 6.0, 11.0],
+            [-3.0, -5.0, 9.0],
+            [-4.0, 3.0, 13.0],
+        ]
+    )
+    f0 = np.vstack([starts, starts])
+    fv = np.vstack([np.zeros((5, 3)), np.tile(v, (5, 1))])
+    fb = _docking_with_replanning(VehicleParams(), f0, fv, v)
+    assert np.all(fb.status == STATUS_DOCKED)
+    assert np.all(fb.dock_time < 20.0)
+    speed = np.linalg.norm(fb.dock_relvel, axis=1)
+    assert np.all(speed < 2.0)
+    # in trim at the leader's speed the contact is the planned final relative speed √w2
+    np.testing.assert_allclose(speed[5:], math.sqrt(1.8), rtol=0.1)
+    # the same flights without the observer trail the plan by ~1.7 m and mostly never dock
+    blind = _docking_with_replanning(BLIND, f0, fv, v)
+    assert (blind.status == STATUS_DOCKED).sum() <= 2
+    assert np.median(blind.min_distance) > 1.0

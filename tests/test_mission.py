@@ -118,3 +118,10 @@ def test_run_cli_table() -> None:
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "miss_distance" in proc.stdout and "success rate" in proc.stdout
+
+
+def test_drag_blind_follower_does_not_dock() -> None:
+    """Without the disturbance observer, body drag leaves the follower trailing (SPEC §6)."""
+    s = Scenario.load("paper_fig5_ideal").with_overrides(["follower.bias_tau=0", "mission.time_limit=25"])
+    m = run_missions(s).metrics[0]
+    assert not m["docked"] and m["miss_distance"] > 0.3

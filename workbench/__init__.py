@@ -9,3 +9,7 @@ __version__ = "0.1.0"
 
 GRAVITY = 9.81
 """Magnitude of gravitational acceleration, m/s² (acts along −z)."""
+
+from workbench import _numba_cache
+
+_numba_cache.check()  # drop numba caches compiled from older sources (never raises)

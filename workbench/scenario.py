@@ -136,6 +136,7 @@ class FollowerSpec:
     max_tilt_deg: float = _spec(35.0, _num(1.0, 80.0), "tilt limit, degrees")
     thrust_to_weight: float = _spec(2.0, _num(1.05, 10.0), "maximum thrust / (m g)")
     motor_tau: float = _spec(0.0, _num(0.0, 1.0), "first-order motor lag time constant, s (0: none)")
+    bias_tau: float = _spec(0.5, _num(0.0, 10.0), "disturbance-observer time constant, s (0: off, drag-blind)")
 
 
 @dataclass(frozen=True)

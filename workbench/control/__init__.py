@@ -1,6 +1,7 @@
 """Outer-loop LQR, the acceleration → attitude map g_kin and the inner attitude loop (SPEC §5)."""
 
 from workbench.control.attitude import N_CTRL, attitude_pid, g_kin, init_controller_state
+from workbench.control.disturbance import bias_gain, bias_update, record_achieved
 from workbench.control.lqr import (
     FREYJA_Q,
     FREYJA_R,
@@ -16,9 +17,12 @@ __all__ = [
     "N_CTRL",
     "attitude_pid",
     "axis_gains",
+    "bias_gain",
+    "bias_update",
     "continuous_lqr_gain",
     "double_integrator",
     "g_kin",
     "init_controller_state",
     "lqr_gain",
+    "record_achieved",
 ]

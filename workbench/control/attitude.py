@@ -21,11 +21,16 @@ C_INIT          8     1.0 once the filter has been seeded with the first error
 C_T_ACT         9     thrust actually produced (motor lag state), N
 C_U             10:13 commanded acceleration u of the last control step, m/s²
 C_TILT_CMD      13    commanded tilt after clamping, rad
+C_BIAS          14:17 disturbance estimate d̂, m/s² (`workbench.control.disturbance`)
+C_V_PREV        17:20 velocity at the last control step, m/s (observer memory)
+C_A_ACH         20:23 acceleration achieved by the last command after clamping, m/s²
+C_OBS_INIT      23    1.0 once the observer memory holds a previous control step
 =============== ===== ==================================================
 
 A zero row is a valid start: the PID seeds its derivative filter with the first error
-(no derivative kick) and the thrust lag starts from ``C_T_ACT`` (set it to the trim
-thrust, e.g. with `init_controller_state`, to avoid a start-up transient).
+(no derivative kick), the thrust lag starts from ``C_T_ACT`` (set it to the trim
+thrust, e.g. with `init_controller_state`, to avoid a start-up transient) and the
+disturbance observer starts from ``d̂ = 0`` with an empty memory.
 """
 
 from __future__ import annotations
@@ -64,7 +69,11 @@ C_INIT = 8
 C_T_ACT = 9
 C_U = 10
 C_TILT_CMD = 13
-N_CTRL = 14
+C_BIAS = 14
+C_V_PREV = 17
+C_A_ACH = 20
+C_OBS_INIT = 23
+N_CTRL = 24
 
 MIN_VERTICAL_THRUST_FRACTION = 0.05
 """Floor of the commanded vertical thrust as a fraction of the weight: keeps ``T > 0`` and
@@ -74,32 +83,26 @@ _G = GRAVITY
 
 
 @njit(cache=True)
-def g_kin(
+def g_kin_force(
     ux: float,
     uy: float,
     uz: float,
     vx: float,
     vy: float,
     vz: float,
-    yaw: float,
     par: np.ndarray,
-) -> tuple[float, float, float, float]:
-    """Map a commanded acceleration to thrust and roll/pitch set-points.
+) -> tuple[float, float, float]:
+    """The clamped thrust vector that `g_kin` turns into set-points, N (world).
 
     ``f = m (u + g ẑ)`` (+ ``k_d |v| v`` when the vehicle compensates drag), then clamped:
     vertical part at least `MIN_VERTICAL_THRUST_FRACTION`·m·g; tilt at most ``max_tilt`` by
     shrinking the horizontal part; ``|f| ≤ thrust_max`` by shrinking the horizontal part
-    first (altitude has priority).  Desired body z = ``f/|f|``, roll/pitch from it at the
-    current yaw (ZYX Euler).
+    first (altitude has priority).
 
     Args:
         ux, uy, uz: Commanded acceleration, m/s² (world).
         vx, vy, vz: Current velocity, m/s (used only for drag compensation).
-        yaw: Current yaw, rad.
         par: Packed vehicle parameters.
-
-    Returns:
-        ``(thrust N, roll_d rad, pitch_d rad, commanded tilt rad)``.
     """
     m = par[P_MASS]
     fx = m * ux
@@ -134,7 +137,20 @@ def g_kin(
         sc = hmax / h
         fx *= sc
         fy *= sc
-        h = hmax
+    return fx, fy, fz
+
+
+@njit(cache=True)
+def force_setpoints(
+    fx: float, fy: float, fz: float, yaw: float
+) -> tuple[float, float, float, float]:
+    """Thrust and roll/pitch set-points of a thrust vector ``f`` (``f_z > 0``) at ``yaw``.
+
+    Returns:
+        ``(thrust |f| N, roll_d rad, pitch_d rad, tilt of f rad)``; desired body z =
+        ``f/|f|``, roll/pitch from it at the current yaw (ZYX Euler).
+    """
+    h = math.sqrt(fx * fx + fy * fy)
     thrust = math.sqrt(h * h + fz * fz)
     bx = fx / thrust
     by = fy / thrust
@@ -148,6 +164,36 @@ def g_kin(
     pitch_d = math.atan2(bxh, bz)
     tilt = math.atan2(h, fz)
     return thrust, roll_d, pitch_d, tilt
+
+
+@njit(cache=True)
+def g_kin(
+    ux: float,
+    uy: float,
+    uz: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    yaw: float,
+    par: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """Map a commanded acceleration to thrust and roll/pitch set-points.
+
+    `g_kin_force` (``f = m (u + g ẑ)`` [+ drag feed-forward], clamped to the thrust and tilt
+    limits) followed by `force_setpoints` (desired body z = ``f/|f|``, roll/pitch from it
+    at the current yaw).
+
+    Args:
+        ux, uy, uz: Commanded acceleration, m/s² (world).
+        vx, vy, vz: Current velocity, m/s (used only for drag compensation).
+        yaw: Current yaw, rad.
+        par: Packed vehicle parameters.
+
+    Returns:
+        ``(thrust N, roll_d rad, pitch_d rad, commanded tilt rad)``.
+    """
+    fx, fy, fz = g_kin_force(ux, uy, uz, vx, vy, vz, par)
+    return force_setpoints(fx, fy, fz, yaw)
 
 
 @njit(cache=True)

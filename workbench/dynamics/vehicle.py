@@ -22,6 +22,7 @@ P_ATT_N         11    derivative filter coefficient N, rad/s
 P_YAW_KP        12    yaw-rate P gain, N·m/(rad/s)
 P_MOTOR_TAU     13    first-order thrust lag time constant, s (0 = none)
 P_DRAG_COMP     14    1.0 if the outer loop feeds drag forward (leader), else 0.0
+P_BIAS_TAU      15    disturbance-observer time constant, s (0 = observer off)
 =============== ===== ===============================================
 """
 
@@ -50,7 +51,11 @@ P_ATT_N = 11
 P_YAW_KP = 12
 P_MOTOR_TAU = 13
 P_DRAG_COMP = 14
-N_PARAMS = 15
+P_BIAS_TAU = 15
+N_PARAMS = 16
+
+DEFAULT_BIAS_TAU = 0.5
+"""Default disturbance-observer time constant, s (see `VehicleParams.bias_tau`)."""
 
 
 def _finite(name: str, value: object) -> float:
@@ -84,6 +89,14 @@ class VehicleParams:
         drag_compensation: Feed the drag force ``k_d |v| v`` forward in `g_kin`.  On for the
             leader so it holds its straight line; off for the follower, whose controller does
             not model drag (paper §IV).
+        bias_tau: Time constant of the outer loop's acceleration-disturbance observer, s
+            (>= 0; 0 turns it off).  The observer (`workbench.control.disturbance`, after
+            Freyja's LQR with bias estimation) estimates an unknown, slowly varying
+            acceleration ``d̂`` per axis from the velocity the commanded acceleration should
+            have produced, and the control subtracts it: the follower does not model drag,
+            but it learns whatever constant-ish acceleration acts on it (drag at the current
+            speed, wind, a mass error).  On (0.5 s) by default, for the follower; the leader
+            feeds its drag forward instead and is built with ``bias_tau=0``.
     """
 
     mass: float = 0.85
@@ -99,10 +112,11 @@ class VehicleParams:
     yaw_rate_kp: float = 0.23
     motor_tau: float = 0.0
     drag_compensation: bool = False
+    bias_tau: float = DEFAULT_BIAS_TAU
 
     def __post_init__(self) -> None:
         positive = ("mass", "max_speed", "att_kp", "att_filter_n", "yaw_rate_kp")
-        nonneg = ("drag_coefficient", "att_ki", "att_kd", "motor_tau")
+        nonneg = ("drag_coefficient", "att_ki", "att_kd", "motor_tau", "bias_tau")
         for name in positive:
             v = _finite(name, getattr(self, name))
             if not v > 0.0:
@@ -158,6 +172,7 @@ class VehicleParams:
         out[P_YAW_KP] = self.yaw_rate_kp
         out[P_MOTOR_TAU] = self.motor_tau
         out[P_DRAG_COMP] = 1.0 if self.drag_compensation else 0.0
+        out[P_BIAS_TAU] = self.bias_tau
         return out
 
     def terminal_speed(self, tilt: float | None = None) -> float:

@@ -7,8 +7,10 @@ index 1 the *leader*.  Each vehicle tracks its own packed path
 Per physics step (default 500 Hz), per run:
 
 1. every ``control_every``-th step (default 10 → 50 Hz): outer loop per vehicle —
-   ``u = −K (x − x_r) + P̈`` then `g_kin` → thrust and roll/pitch set-points, held until the
-   next control step; one log row is written (the state at that instant);
+   disturbance-observer update (`workbench.control.disturbance`, when the vehicle's
+   ``bias_tau`` > 0), ``u = −K (x − x_r) + P̈ − d̂`` then `g_kin` → thrust and roll/pitch
+   set-points, held until the next control step; one log row is written (the state at
+   that instant);
 2. inner loop: attitude PID → torques, thrust lag, RK4 step of the rigid body (a kinematic
    leader is instead set to its path: ``p = L0 + V t``, ``v = V``);
 3. docking / divergence check at the new time; a run that docks or diverges freezes.
@@ -18,10 +20,9 @@ mission can call `FlightBatch.advance` once per re-planning period and swap the 
 path in between with `FlightBatch.set_follower_paths`.
 
 Caching caveat: numba's ``cache=True`` invalidates a kernel only when *its own* source
-file changes.  These kernels inline code from `workbench.dynamics.rigid_body`,
-`workbench.control.attitude`, `workbench.dynamics.vehicle` (index constants) and
-`workbench.planning.reference`; after editing those, delete the ``*.nbi``/``*.nbc`` files
-under ``workbench/*/__pycache__`` or the old code keeps running.
+file changes, and these kernels inline code from other modules.  `workbench._numba_cache`
+(run on ``import workbench``) clears the package's numba cache whenever any
+``workbench/**/*.py`` changed, so a stale compiled kernel cannot survive an edit.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from numba import njit, prange
 
 from workbench.control.attitude import (
+    C_BIAS,
     C_PITCH_D,
     C_ROLL_D,
     C_T_CMD,
@@ -41,10 +43,12 @@ from workbench.control.attitude import (
     C_U,
     N_CTRL,
     attitude_pid,
-    g_kin,
+    force_setpoints,
+    g_kin_force,
     init_controller_state,
     motor_thrust,
 )
+from workbench.control.disturbance import bias_update, record_achieved
 from workbench.control.lqr import axis_gains, lqr_gain
 from workbench.dynamics.rigid_body import (
     STATE_SIZE,
@@ -73,6 +77,9 @@ STATUS_STOPPED = 4
 PARALLEL_MIN_RUNS = 16
 """Below this many runs the thread pool's start/stop cost outweighs the gain."""
 
+DEFAULT_LEADER = VehicleParams(drag_compensation=True, bias_tau=0.0)
+"""The leader feeds its own drag forward to hold its line; it needs no disturbance observer."""
+
 LINE_T_FINAL = 1e300
 """``t_f`` of a straight-line path: effectively never ends, and finite for numba."""
 
@@ -93,7 +100,8 @@ L_TILT = 34
 L_FA = 35
 L_PHASE = 38
 L_TILT_CMD = 39
-N_LOG = 40
+L_BIAS = 40
+N_LOG = 43
 
 
 def straight_line_path(position: np.ndarray, velocity: np.ndarray, *, t0: float = 0.0) -> np.ndarray:
@@ -127,18 +135,24 @@ def _outer_loop(
     par: np.ndarray,
     gains: np.ndarray,
     t: float,
+    period: float,
     ref: np.ndarray,
 ) -> int:
-    """LQR + feedforward and g_kin for one vehicle; writes set-points into ``c``."""
+    """Observer, LQR + feedforward − d̂ and g_kin for one vehicle; set-points into ``c``."""
     phase = reference_at(path, t, ref)
+    vx, vy, vz = s[3], s[4], s[5]
+    bias_update(c, vx, vy, vz, par, period)
     for k in range(3):
         c[C_U + k] = (
-            -gains[k, 0] * (s[k] - ref[k]) - gains[k, 1] * (s[3 + k] - ref[3 + k]) + ref[6 + k]
+            -gains[k, 0] * (s[k] - ref[k])
+            - gains[k, 1] * (s[3 + k] - ref[3 + k])
+            + ref[6 + k]
+            - c[C_BIAS + k]
         )
     _, _, yaw = euler_zyx(s)
-    thrust, roll_d, pitch_d, tilt = g_kin(
-        c[C_U], c[C_U + 1], c[C_U + 2], s[3], s[4], s[5], yaw, par
-    )
+    fx, fy, fz = g_kin_force(c[C_U], c[C_U + 1], c[C_U + 2], vx, vy, vz, par)
+    record_achieved(c, fx, fy, fz, vx, vy, vz, par)
+    thrust, roll_d, pitch_d, tilt = force_setpoints(fx, fy, fz, yaw)
     c[C_T_CMD] = thrust
     c[C_ROLL_D] = roll_d
     c[C_PITCH_D] = pitch_d
@@ -193,6 +207,7 @@ def _flight_run(
         off = dock_offset[r]
         ref = np.empty(12)
         refl = np.empty(12)
+        period = control_every * dt
         for i in range(n_steps):
             k = k0 + i
             t = k * dt
@@ -200,9 +215,9 @@ def _flight_run(
             is_log = log_period > 0 and k % log_period == 0
             phase = 0
             if is_ctrl:
-                phase = _outer_loop(sf, cf, pf, parf, gains, t, ref)
+                phase = _outer_loop(sf, cf, pf, parf, gains, t, period, ref)
                 if not leader_kinematic:
-                    _outer_loop(sl, cl, pl, parl, gains, t, refl)
+                    _outer_loop(sl, cl, pl, parl, gains, t, period, refl)
             # inner loop of the follower at the physics rate
             tx, ty, tz = attitude_pid(cf, sf, parf, dt)
             thrust = motor_thrust(cf, parf, dt)
@@ -218,6 +233,7 @@ def _flight_run(
                     row[L_RV + j] = ref[3 + j]
                     row[L_RA + j] = ref[6 + j]
                     row[L_U + j] = cf[C_U + j]
+                    row[L_BIAS + j] = cf[C_BIAS + j]
                 for j in range(4):
                     row[L_FQ + j] = sf[6 + j]
                     row[L_LQ + j] = sl[6 + j]
@@ -466,8 +482,17 @@ class FlightLog:
 
     @property
     def u(self) -> np.ndarray:
-        """(R, n, 3) commanded acceleration before clamping, m/s²."""
+        """(R, n, 3) commanded acceleration before clamping (including ``−d̂``), m/s²."""
         return self.data[:, :, L_U : L_U + 3]
+
+    @property
+    def bias(self) -> np.ndarray:
+        """(R, n, 3) follower's disturbance-acceleration estimate ``d̂``, m/s².
+
+        The acceleration the observer believes acts on the follower besides its command
+        (with drag only: ≈ ``−k_d |v| v / m``); 0 when its ``bias_tau`` is 0.
+        """
+        return self.data[:, :, L_BIAS : L_BIAS + 3]
 
     @property
     def thrust(self) -> np.ndarray:
@@ -558,10 +583,10 @@ class FlightBatch:
         leader_velocity: Leader's constant velocity, m/s, (3,) or (R, 3).
         n_runs: R (default: inferred from the first per-run input, else 1).
         follower_velocity: Follower start velocity, m/s (default 0).
-        follower: Follower vehicle, or one per run (default `VehicleParams()`, no drag
-            compensation).
+        follower: Follower vehicle, or one per run (default `VehicleParams()`: no drag
+            compensation, disturbance observer on).
         leader: Leader vehicle, or one per run (default
-            `VehicleParams(drag_compensation=True)`).
+            `VehicleParams(drag_compensation=True, bias_tau=0)`, i.e. `DEFAULT_LEADER`).
         follower_state, leader_state: Optional full start states (13,) or (R, 13) that
             override the trimmed ones.
         docking_offset: Docking point relative to the leader, m, (3,) or (R, 3).
@@ -621,7 +646,7 @@ class FlightBatch:
         self.divergence_limit = require_positive_finite("divergence_limit", divergence_limit)
         self.follower_runs = _params_per_run("follower", follower, VehicleParams(), r)
         self.leader_runs = _params_per_run(
-            "leader", leader, VehicleParams(drag_compensation=True), r
+            "leader", leader, DEFAULT_LEADER, r
         )
         self.follower_params = self.follower_runs[0]
         self.leader_params = self.leader_runs[0]

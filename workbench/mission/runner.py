@@ -47,6 +47,7 @@ def follower_vehicle(scenario: Scenario) -> VehicleParams:
     return VehicleParams(
         mass=f.mass, inertia=(f.inertia,) * 3, drag_coefficient=f.k_d, thrust_to_weight=f.thrust_to_weight,
         max_tilt=math.radians(f.max_tilt_deg), max_speed=f.max_speed, motor_tau=f.motor_tau,
+        bias_tau=f.bias_tau,
     )
 
 
