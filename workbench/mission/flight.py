@@ -667,11 +667,23 @@ class FlightBatch:
 
         self.state = np.empty((r, 2, STATE_SIZE))
         self.ctrl = np.zeros((r, 2, N_CTRL))
+        # runs of one scenario usually share every start: trim each distinct start once
+        memo: dict[tuple, tuple[np.ndarray, ...]] = {}
         for i in range(r):
-            self.state[i, FOLLOWER] = trim_state(self.follower_runs[i], fp[i], fv[i])
-            self.state[i, LEADER] = trim_state(self.leader_runs[i], lp[i], lv[i])
-            self.ctrl[i, FOLLOWER] = init_controller_state(self.follower_runs[i], fv[i])
-            self.ctrl[i, LEADER] = init_controller_state(self.leader_runs[i], lv[i])
+            key = (id(self.follower_runs[i]), id(self.leader_runs[i]), fp[i].tobytes(), fv[i].tobytes(),
+                   lp[i].tobytes(), lv[i].tobytes())
+            if key not in memo:
+                memo[key] = (
+                    trim_state(self.follower_runs[i], fp[i], fv[i]),
+                    trim_state(self.leader_runs[i], lp[i], lv[i]),
+                    init_controller_state(self.follower_runs[i], fv[i]),
+                    init_controller_state(self.leader_runs[i], lv[i]),
+                )
+            fs, ls, fc, lc = memo[key]
+            self.state[i, FOLLOWER] = fs
+            self.state[i, LEADER] = ls
+            self.ctrl[i, FOLLOWER] = fc
+            self.ctrl[i, LEADER] = lc
         if follower_state is not None:
             self.state[:, FOLLOWER] = _per_run("follower_state", follower_state, r, STATE_SIZE)
         if leader_state is not None:
@@ -683,9 +695,12 @@ class FlightBatch:
         )
         self.paths[:, LEADER] = straight_line_path(lp, lv)
         self.params = np.empty((r, 2, N_PARAMS))
+        packed: dict[int, np.ndarray] = {}
         for i in range(r):
-            self.params[i, FOLLOWER] = self.follower_runs[i].pack()
-            self.params[i, LEADER] = self.leader_runs[i].pack()
+            for slot, veh in ((FOLLOWER, self.follower_runs[i]), (LEADER, self.leader_runs[i])):
+                if id(veh) not in packed:
+                    packed[id(veh)] = veh.pack()
+                self.params[i, slot] = packed[id(veh)]
 
         self.step = 0
         self.status = np.zeros(r, dtype=np.int64)
