@@ -121,6 +121,7 @@ def _plan_kernel(
     sqrt_w1 = math.sqrt(w1)
     sqrt_w2 = math.sqrt(w2)
     c = math.sqrt(w1 / q)
+    sqrt_q_w1 = math.sqrt(q / w1)
     vmax, amax, tiltmax, thrmax = limits[0], limits[1], limits[2], limits[3]
     e0 = np.empty(3)
     d = np.empty(3)
@@ -199,8 +200,7 @@ def _plan_kernel(
             else:
                 for k in range(3):
                     uh[k] = 0.0
-            sh_a = u0n * math.sqrt(q / w1)  # sinh(√q t_i)
-            a = math.asinh(sh_a)
+            a = math.asinh(u0n * sqrt_q_w1)  # sinh(√q t_i) = |u0| √(q/w1)
             t_i = a / sqrt_q
             t_f = t_i + r_s / sqrt_w2
             # √q|u0|² coth(a) = |u0| √(w1 + q|u0|²): no 0/0 at u0 = 0
@@ -208,9 +208,12 @@ def _plan_kernel(
             status[i] = STATUS_OK
         # --- snap norms over the smooth parts (phase 2 has none) ---
         a = sqrt_q * t_i
-        x2 = q * u0n * u0n / w1  # sinh²(a)
-        cosh_a = math.sqrt(1.0 + x2)
-        snap_sq = q * q * sqrt_q * w1 * _half_sinh2_minus(a, math.sqrt(x2), cosh_a)
+        sinh_a = u0n * sqrt_q_w1
+        x2 = sinh_a * sinh_a
+        # ρ0 = √(w1 + q|u0|²) is the initial relative speed; cosh a = ρ0/√w1
+        rho0 = math.sqrt(w1 + q * u0n * u0n)
+        cosh_a = rho0 / sqrt_w1
+        snap_sq = q * q * sqrt_q * w1 * _half_sinh2_minus(a, sinh_a, cosh_a)
         snap_l2 = math.sqrt(snap_sq)
         # q^{3/2}|u0| tanh(a/2) = q √w1 (cosh a − 1), written with no cancellation
         snap_l1 = q * sqrt_w1 * x2 / (cosh_a + 1.0)
@@ -225,7 +228,6 @@ def _plan_kernel(
             vv += leader_vels[i, k] * leader_vels[i, k]
             vk = leader_vels[i, k] + v2[k]
             vv2 += vk * vk
-        rho0 = math.sqrt(w1 + q * u0n * u0n)
         peak_speed = math.sqrt(vv2)
         if t_i > 0.0:
             sp0 = math.sqrt(max(vv - 2.0 * rho0 * vdotu + rho0 * rho0, 0.0))
