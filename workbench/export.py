@@ -1,0 +1,419 @@
+"""Snapshots of a mission: figures, 3-D view, scenario, metrics, recording and an offline viewer.
+
+A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
+
+    index.html, viewer.js, viewer.css   the report page (from static/), lists everything
+    viser-client/index.html             viser's shipped client (copied by viser-build-client)
+    <figure>.html / .png / .svg         every figure; the HTML is self-contained (offline)
+    view.png                            the 3-D view (the UI's camera, or a plotly render)
+    scenario.toml                       the scenario as a preset file
+    metrics.json                        SPEC §7 metrics of the run (and the comparison runs)
+    mission.viser                       a recording of the whole mission (viser's serializer)
+    snapshot.json                       the manifest the report page reads
+
+``python -m http.server --directory DIR`` then shows the whole snapshot, with no Python
+workbench running.  PNG and SVG need Chrome/Chromium (kaleido); without it they are
+skipped with one line saying how to install it, and everything else is still written.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import io
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
+
+from workbench.figures import FIGURE_TITLES, mission_figures
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+
+    from workbench.mission.runner import MissionBatch
+    from workbench.scenario import Scenario
+
+STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+"""The project's own web assets (the report page)."""
+STATIC_FILES = ("index.html", "viewer.js", "viewer.css")
+VIEWER_DIR = "viser-client"
+RECORDING = "mission.viser"
+VIEW_PNG = "view.png"
+BROWSER_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
+INSTALL_HINT = ("install Chromium with 'sudo apt-get install chromium' (Debian/Ubuntu) "
+                "or set BROWSER_PATH to a Chrome/Chromium executable")
+HTML_CONFIG = {"displaylogo": False, "responsive": True}
+_DATA_MARKER = '<script id="snapshot-data" type="application/json">null</script>'
+
+
+@dataclass
+class SnapshotResult:
+    """What `write_snapshot` wrote.
+
+    Attributes:
+        out_dir: The snapshot folder.
+        files: Paths written, relative to ``out_dir`` (viser's client counts as one).
+        image_error: One line when the PNG/SVG step failed (Chromium missing), else None.
+        viewer_error: One line when viser's client could not be copied, else None.
+    """
+
+    out_dir: Path
+    files: list[str] = field(default_factory=list)
+    image_error: str | None = None
+    viewer_error: str | None = None
+
+    @property
+    def complete(self) -> bool:
+        """True when every part of the snapshot was written."""
+        return self.image_error is None and self.viewer_error is None
+
+
+# --- PNG / SVG (kaleido + Chromium) ---------------------------------------------------
+
+
+def find_browser(browser_path: str | os.PathLike[str] | None = None) -> tuple[str | None, str]:
+    """The Chrome/Chromium kaleido should use, and where it was looked for.
+
+    Order: ``browser_path``, the ``BROWSER_PATH`` environment variable (kaleido's own),
+    then Debian's ``/usr/bin/chromium`` and the usual names on ``PATH``.
+
+    Returns:
+        ``(path or None, description of what was tried)``.
+    """
+    for given, label in ((browser_path, "browser path"), (os.environ.get("BROWSER_PATH"), "BROWSER_PATH")):
+        if given:
+            p = str(given)
+            ok = os.path.isfile(p) and os.access(p, os.X_OK)
+            return (p if ok else None), f"{label} {p!r}"
+    for name in BROWSER_CANDIDATES:
+        found = shutil.which(name)
+        if found:
+            return found, found
+    return None, "/usr/bin/chromium or chromium/google-chrome on PATH"
+
+
+def write_images(jobs: Sequence[tuple["go.Figure", Path, dict[str, Any]]], *,
+                 browser_path: str | os.PathLike[str] | None = None) -> str | None:
+    """Render figures to PNG/SVG files with kaleido in one browser session.
+
+    Args:
+        jobs: ``(figure, path, opts)`` with kaleido opts (``format``, ``width``, ``height``, ``scale``).
+        browser_path: Chrome/Chromium to use (see `find_browser`).
+
+    Returns:
+        None on success, else one line saying what failed and how to install Chromium.
+    """
+    if not jobs:
+        return None
+    path, where = find_browser(browser_path)
+    if path is None:
+        return f"PNG/SVG export skipped: no Chrome/Chromium found ({where}); {INSTALL_HINT}"
+    try:
+        import kaleido
+        from choreographer.errors import ChromeNotFoundError
+    except ImportError as exc:  # pragma: no cover - kaleido is a dependency
+        return f"PNG/SVG export skipped: kaleido is not importable ({exc}); pip install 'kaleido>=1'"
+    specs = [{"fig": fig, "path": str(p), "opts": opts} for fig, p, opts in jobs]
+    try:
+        errors = kaleido.write_fig_from_object_sync(specs, kopts={"path": path, "mathjax": False})
+    except ChromeNotFoundError:
+        return f"PNG/SVG export skipped: no usable Chrome/Chromium at {path!r}; {INSTALL_HINT}"
+    except Exception as exc:  # noqa: BLE001 - a browser that fails to start must not lose the snapshot
+        first = (str(exc).strip().splitlines() or [""])[0][:200]
+        return f"PNG/SVG export failed ({type(exc).__name__}: {first}); {INSTALL_HINT}"
+    missing = [p.name for _, p, _ in jobs if not p.is_file() or p.stat().st_size == 0]
+    if errors or missing:
+        detail = str(errors[0]).splitlines()[0][:200] if errors else "no output for " + ", ".join(missing[:3])
+        return f"PNG/SVG export failed for {len(errors) or len(missing)} image(s): {detail}"
+    return None
+
+
+# --- the viewer -----------------------------------------------------------------------
+
+
+def copy_viser_client(out_dir: Path) -> str | None:
+    """Copy viser's shipped client into ``out_dir/viser-client`` (``viser-build-client --out-dir``).
+
+    Never rebuilds it (no node, no ``--no-cached``): when the wheel ships no built
+    client, the copy is skipped.
+
+    Returns:
+        None on success, else one line saying why the replay viewer is missing.
+    """
+    import viser
+
+    built = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
+    if not built.is_file():
+        return f"replay viewer skipped: this viser install ships no built client ({built} is missing)"
+    dest = out_dir / VIEWER_DIR
+    if dest.exists():
+        shutil.rmtree(dest)
+    script = Path(sys.executable).parent / "viser-build-client"
+    cmd = [str(script)] if script.is_file() else [
+        sys.executable, "-c",
+        "import sys; from viser._client_autobuild import build_client_entrypoint; "
+        "sys.argv[0] = 'viser-build-client'; build_client_entrypoint()",
+    ]
+    proc = subprocess.run([*cmd, "--out-dir", str(dest)], capture_output=True, text=True, timeout=120, check=False)
+    if proc.returncode != 0 or not (dest / "index.html").is_file():
+        last = (proc.stderr.strip().splitlines() or ["no output"])[-1][:200]
+        return f"replay viewer skipped: viser-build-client failed ({last})"
+    return None
+
+
+def write_viewer(out_dir: Path, manifest: dict[str, Any]) -> list[str]:
+    """Copy the report page from ``static/`` with the manifest inlined (works from file:// too)."""
+    written = []
+    for name in STATIC_FILES:
+        src = STATIC_DIR / name
+        text = src.read_text(encoding="utf-8")
+        if name == "index.html":
+            if _DATA_MARKER not in text:
+                raise RuntimeError(f"{src} lacks the snapshot data marker {_DATA_MARKER!r}")
+            blob = json.dumps(manifest, ensure_ascii=False).replace("</", "<\\/")
+            text = text.replace(_DATA_MARKER, _DATA_MARKER.replace(">null<", f">{blob}<"))
+            title = manifest.get("title")
+            if title:
+                text = text.replace("<title>Aerial Docking Workbench — snapshot</title>",
+                                    f"<title>{_escape(title)}</title>")
+        (out_dir / name).write_text(text, encoding="utf-8")
+        written.append(name)
+    return written
+
+
+def _escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+# --- metrics --------------------------------------------------------------------------
+
+
+_METRIC_ROWS: tuple[tuple[str, str, str], ...] = (
+    ("docked", "docked", ""),
+    ("status", "end", ""),
+    ("time_to_dock", "time to dock", "s"),
+    ("miss_distance", "closest approach", "m"),
+    ("contact_speed", "contact speed", "m/s"),
+    ("peak_speed", "peak speed", "m/s"),
+    ("peak_accel", "peak acceleration", "m/s²"),
+    ("peak_tilt_deg", "peak tilt", "°"),
+    ("snap_xy_flown", "snap xy, flown (time-mean)", "m/s⁴"),
+    ("snap_xy_reference", "snap xy, reference (time-mean)", "m/s⁴"),
+    ("replans", "re-plans", ""),
+    ("commit_time", "commit time", "s"),
+)
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return "–"
+        return f"{value:.4g}" if abs(value) < 1000 else f"{value:.1f}"
+    return str(value)
+
+
+def metrics_table(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0) -> dict[str, Any]:
+    """The metrics of ``run`` (and of the comparison runs) as display rows."""
+    cols = [batch] + [b for b in others if b.scenario.mission.strategy != batch.scenario.mission.strategy]
+    names = [f"{b.scenario.mission.strategy}{' (this mission)' if b is batch else ''}" for b in cols]
+    rows = []
+    for key, label, unit in _METRIC_ROWS:
+        rows.append([label + (f" ({unit})" if unit else "")] + [_fmt(b.metrics[run].get(key)) for b in cols])
+    return {"columns": ["metric", *names], "rows": rows}
+
+
+def metrics_json(batch: "MissionBatch", others: Sequence["MissionBatch"] = ()) -> dict[str, Any]:
+    """``metrics.json``: this mission's runs and summary, plus each comparison strategy's."""
+    out = {"scenario": batch.scenario.name, "strategy": batch.scenario.mission.strategy, **batch.to_json()}
+    out["comparison"] = {b.scenario.mission.strategy: b.to_json() for b in others
+                         if b.scenario.mission.strategy != batch.scenario.mission.strategy}
+    return out
+
+
+def verdict(batch: "MissionBatch", *, run: int = 0) -> str:
+    """One line: docked in … s at … m/s, or how it ended."""
+    m = batch.metrics[run]
+    if m["docked"]:
+        return f"Docked in {m['time_to_dock']:.2f} s, contact speed {m['contact_speed']:.2f} m/s"
+    return f"Not docked ({m['status']}): closest approach {m['miss_distance']:.2f} m"
+
+
+# --- the snapshot ---------------------------------------------------------------------
+
+
+def write_snapshot(
+    batch: "MissionBatch",
+    out_dir: str | os.PathLike[str],
+    *,
+    view_png: bytes | None = None,
+    others: Sequence["MissionBatch"] = (),
+    run: int = 0,
+    browser_path: str | os.PathLike[str] | None = None,
+    images: bool = True,
+    recording: bool = True,
+    viewer: bool = True,
+) -> SnapshotResult:
+    """Write a snapshot of one mission into ``out_dir`` (created if needed).
+
+    Args:
+        batch: The mission (run ``run`` is shown).
+        out_dir: The snapshot folder.
+        view_png: The 3-D view as the user sees it (the UI passes ``client.get_render``
+            as PNG bytes); None renders the plotly 3-D figure instead (needs Chromium).
+        others: The same scenario and seed flown with the other strategies (for the
+            greedy-vs-naive and re-planning comparisons); may be empty.
+        run: Which run of the batch.
+        browser_path: Chrome/Chromium for kaleido (default: `find_browser`).
+        images: Write PNG and SVG of every figure.
+        recording: Write ``mission.viser``.
+        viewer: Write the report page and copy viser's client beside it.
+
+    Returns:
+        A `SnapshotResult`; PNG/SVG failing (no Chromium) is reported in
+        ``image_error``, never raised, and everything else is still written.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = SnapshotResult(out_dir=out)
+    figs = mission_figures(batch, others, run=run)
+
+    for name, fig in figs.items():
+        fig.write_html(out / f"{name}.html", include_plotlyjs=True, full_html=True, config=HTML_CONFIG)
+        result.files.append(f"{name}.html")
+    (out / "scenario.toml").write_text(batch.scenario.to_toml(), encoding="utf-8")
+    (out / "metrics.json").write_text(json.dumps(metrics_json(batch, others), indent=1), encoding="utf-8")
+    result.files += ["scenario.toml", "metrics.json"]
+    if recording:
+        from workbench.figures.recording import record_mission
+
+        (out / RECORDING).write_bytes(record_mission(batch, run=run))
+        result.files.append(RECORDING)
+    if view_png is not None:
+        (out / VIEW_PNG).write_bytes(view_png)
+        result.files.append(VIEW_PNG)
+
+    if images:
+        jobs: list[tuple[go.Figure, Path, dict[str, Any]]] = []
+        for name, fig in figs.items():
+            jobs.append((fig, out / f"{name}.png", {"format": "png", "scale": 1.5}))
+            jobs.append((fig, out / f"{name}.svg", {"format": "svg"}))
+        if view_png is None:
+            jobs.append((figs["scene3d"], out / VIEW_PNG, {"format": "png", "width": 1280, "height": 800}))
+        result.image_error = write_images(jobs, browser_path=browser_path)
+        if result.image_error is not None:
+            for _, p, _ in jobs:  # never leave half-written images behind (a given view_png is not a job)
+                if p.is_file():
+                    p.unlink()
+        else:
+            result.files += [p.name for _, p, _ in jobs]
+
+    if viewer:
+        result.viewer_error = copy_viser_client(out)
+        if result.viewer_error is None:
+            result.files.append(f"{VIEWER_DIR}/index.html")
+    manifest = _manifest(batch, others, result, figs, run=run)
+    (out / "snapshot.json").write_text(json.dumps(manifest, indent=1, ensure_ascii=False), encoding="utf-8")
+    result.files.append("snapshot.json")
+    if viewer:
+        result.files += write_viewer(out, manifest)
+    return result
+
+
+def _manifest(batch: "MissionBatch", others: Sequence["MissionBatch"], result: SnapshotResult,
+              figs: dict[str, Any], *, run: int) -> dict[str, Any]:
+    from workbench import __version__
+
+    have = set(result.files)
+    sc = batch.scenario
+    figures = [
+        {"name": name, "title": FIGURE_TITLES.get(name, name), "html": f"{name}.html",
+         "png": f"{name}.png" if f"{name}.png" in have else None,
+         "svg": f"{name}.svg" if f"{name}.svg" in have else None}
+        for name in figs
+    ]
+    viewer = f"{VIEWER_DIR}/index.html" if f"{VIEWER_DIR}/index.html" in have else None
+    recording = RECORDING if RECORDING in have else None
+    notices = [e for e in (result.image_error, result.viewer_error) if e]
+    return {
+        "title": f"Aerial Docking Workbench — {sc.name or 'mission'}",
+        "scenario": {"name": sc.name, "description": sc.description, "file": "scenario.toml",
+                     "strategy": sc.mission.strategy, "seed": int(batch.seeds[run])},
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "workbench_version": __version__,
+        "verdict": verdict(batch, run=run),
+        "figures": figures,
+        "view": VIEW_PNG if VIEW_PNG in have else None,
+        "recording": recording,
+        "player": f"{viewer}?playbackPath=../{recording}" if viewer and recording else None,
+        "metrics_file": "metrics.json",
+        "metrics": metrics_table(batch, others, run=run),
+        "notices": notices,
+        "files": sorted(have | {"snapshot.json", *STATIC_FILES}),
+    }
+
+
+def zip_directory(path: str | os.PathLike[str], *, root: str = "") -> bytes:
+    """A zip of every file under ``path`` (names under ``root/`` when given)."""
+    base = Path(path)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
+        for p in sorted(base.rglob("*")):
+            if p.is_file():
+                rel = p.relative_to(base).as_posix()
+                zf.write(p, f"{root}/{rel}" if root else rel)
+    return buf.getvalue()
+
+
+def snapshot_zip(
+    batch: "MissionBatch",
+    *,
+    view_png: bytes | None = None,
+    others: Sequence["MissionBatch"] = (),
+    run: int = 0,
+    browser_path: str | os.PathLike[str] | None = None,
+    viewer: bool = True,
+) -> bytes:
+    """The snapshot as zip bytes (for the UI's download); same content as `write_snapshot`.
+
+    The files sit under one folder, ``snapshot-<scenario>/``; a failed PNG/SVG step is
+    listed in that folder's ``snapshot.json`` ("notices") and on its report page.
+    """
+    name = "snapshot-" + ("".join(c if c.isalnum() or c in "-_" else "_" for c in batch.scenario.name) or "mission")
+    with tempfile.TemporaryDirectory(prefix="workbench-snapshot-") as tmp:
+        write_snapshot(batch, tmp, view_png=view_png, others=others, run=run, browser_path=browser_path,
+                       viewer=viewer)
+        return zip_directory(tmp, root=name)
+
+
+COMPARE_STRATEGIES = ("greedy", "naive", "no-replan")
+
+
+def run_for_snapshot(scenario: "Scenario", *, compare: Iterable[str] = COMPARE_STRATEGIES,
+                     record_particles: int = 300,
+                     progress: Callable[[float], None] | None = None) -> tuple["MissionBatch", list["MissionBatch"]]:
+    """Fly ``scenario`` (its own seed) and the same mission with the other strategies."""
+    from workbench.mission import run_missions
+
+    batch = run_missions(scenario, record_particles=record_particles, progress=progress)
+    others = [run_missions(scenario.set("mission", "strategy", s)) for s in compare
+              if s != scenario.mission.strategy]
+    return batch, others
+
+
+def export_scenario(scenario: "Scenario", out_dir: str | os.PathLike[str], *,
+                    browser_path: str | os.PathLike[str] | None = None,
+                    progress: Callable[[float], None] | None = None) -> SnapshotResult:
+    """`workbench export`: fly the scenario (and its comparison strategies) and write its snapshot."""
+    batch, others = run_for_snapshot(scenario, progress=progress)
+    return write_snapshot(batch, out_dir, others=others, browser_path=browser_path)

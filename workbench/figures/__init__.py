@@ -1,0 +1,81 @@
+"""Plotly figures of a mission result, in one style (no UI needed).
+
+`mission_figures` builds every snapshot figure from a `MissionBatch`; each builder is
+also usable alone:
+
+* `figure_xy` — x(t), y(t) with the re-plan instants (paper Fig 7)
+* `figure_snap` — |snap_xy| greedy vs naive (paper Fig 8)
+* `figure_relative` — distance to the docking point and relative speed
+* `figure_limits` — tilt and thrust against the follower's limits
+* `figure_scene3d` — the 3-D scene: tracks, hypotheses, candidate/selected paths, switches
+* `figure_weights` — paths for sweeps of w1, w2 (paper Fig 3)
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
+from workbench.figures.mission_plots import figure_limits, figure_relative, figure_snap, figure_xy, run_series
+from workbench.figures.scene3d import figure_scene3d
+from workbench.figures.weights import corner_jump_study, figure_corner_jump, figure_weights
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+
+    from workbench.mission.runner import MissionBatch
+
+FIGURE_TITLES: dict[str, str] = {
+    "fig7_xy": "x(t), y(t) with re-plan instants (paper Fig 7)",
+    "fig8_snap": "Snap magnitude, greedy vs naive (paper Fig 8)",
+    "relative": "Relative distance and speed",
+    "limits": "Tilt and thrust against limits",
+    "scene3d": "3-D scene",
+    "fig3_weights": "Weight study (paper Fig 3)",
+}
+"""Snapshot figure names (file stems) and their captions, in display order."""
+
+
+def mission_figures(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0
+                    ) -> dict[str, "go.Figure"]:
+    """Every snapshot figure of one mission, keyed as `FIGURE_TITLES`.
+
+    Args:
+        batch: The mission.
+        others: The same scenario and seed flown with other strategies (naive for the
+            snap comparison, no-replan for Fig 7's comparison); may be empty.
+        run: Which run of the batch.
+    """
+    return {
+        "fig7_xy": figure_xy(batch, others, run=run),
+        "fig8_snap": figure_snap(batch, others, run=run),
+        "relative": figure_relative(batch, run=run),
+        "limits": figure_limits(batch, run=run),
+        "scene3d": figure_scene3d(batch, run=run),
+        "fig3_weights": figure_weights(batch.scenario),
+    }
+
+
+def panel_figures(batch: "MissionBatch", others: Sequence["MissionBatch"] = ()) -> dict[str, "go.Figure"]:
+    """The UI panel's four figures, keyed ``xy``, ``snap``, ``relative``, ``limits``."""
+    return {
+        "xy": figure_xy(batch, others),
+        "snap": figure_snap(batch, others),
+        "relative": figure_relative(batch),
+        "limits": figure_limits(batch),
+    }
+
+
+__all__ = [
+    "FIGURE_TITLES",
+    "corner_jump_study",
+    "figure_corner_jump",
+    "figure_limits",
+    "figure_relative",
+    "figure_scene3d",
+    "figure_snap",
+    "figure_weights",
+    "figure_xy",
+    "mission_figures",
+    "panel_figures",
+    "run_series",
+]

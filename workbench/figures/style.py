@@ -1,0 +1,162 @@
+"""One plotting style for every figure the workbench exports (colours, fonts, layouts).
+
+Figures are built as plain plotly dicts and wrapped in a ``go.Figure`` at the end
+(`make_subplots` is slow); rows and columns are laid out with explicit axis domains.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+
+LEADER = "#1f6fd1"
+FOLLOWER = "#e8710a"
+PLAN = "#16a046"
+CANDIDATE = "rgba(130,135,150,0.35)"
+SWITCH = "#c81ea0"
+REPLAN = "rgba(60,60,60,0.55)"
+LIMIT = "#c0392b"
+NAIVE = "#8e44ad"
+NO_REPLAN = "#7f8c8d"
+PAPER = "#b000c8"
+STRATEGY = {"greedy": FOLLOWER, "naive": NAIVE, "no-replan": NO_REPLAN}
+SEQUENCE = ("#1f6fd1", "#e8710a", "#16a046", "#c81ea0", "#8e44ad", "#7f8c8d", "#d4a017", "#17becf")
+"""Colours for sweeps (one per parameter value)."""
+
+FONT = "Arial, Helvetica, sans-serif"
+WIDTH = 960
+"""Default export width of a figure, px."""
+
+
+def base_layout(*, title: str, height: int = 460, width: int = WIDTH, hover: str = "x unified") -> dict[str, Any]:
+    """The shared layout: white template, title top left, legend in one row above the plot."""
+    return {
+        "title": {"text": title, "font": {"size": 16}, "x": 0.01, "xanchor": "left", "y": 0.97},
+        "width": width,
+        "height": height,
+        "margin": {"l": 70, "r": 24, "t": 92, "b": 56},
+        "legend": {"orientation": "h", "yanchor": "bottom", "y": 1.02, "x": 0.0, "font": {"size": 12},
+                   "bgcolor": "rgba(255,255,255,0.6)"},
+        "font": {"family": FONT, "size": 13, "color": "#222"},
+        "template": "plotly_white",
+        "hovermode": hover,
+    }
+
+
+def axis(title: str, **extra: Any) -> dict[str, Any]:
+    """An axis with a title (give the unit in parentheses) and light grid lines."""
+    return {"title": {"text": title}, "showline": True, "linecolor": "#888", "mirror": True,
+            "zeroline": False, "gridcolor": "#e6e6e6", **extra}
+
+
+def stacked_layout(*, title: str, ylabels: Sequence[str], xlabel: str = "t (s)", height: int | None = None,
+                   gap: float = 0.08) -> dict[str, Any]:
+    """Rows sharing one x axis (time): ``xaxis``/``yaxis`` on top, ``xaxis{n}``/``yaxis{n}`` below."""
+    n = len(ylabels)
+    layout = base_layout(title=title, height=height or (260 + 180 * n))
+    h = (1.0 - gap * (n - 1)) / n
+    for k, label in enumerate(ylabels):
+        suffix = "" if k == 0 else str(k + 1)
+        top = 1.0 - k * (h + gap)
+        layout[f"yaxis{suffix}"] = axis(label, domain=[max(top - h, 0.0), top], anchor=f"x{suffix}")
+        last = k == n - 1
+        layout[f"xaxis{suffix}"] = axis(xlabel if last else "", anchor=f"y{suffix}", showticklabels=last,
+                                        **({"matches": "x"} if k else {}))
+    return layout
+
+
+def grid_layout(*, title: str, titles: Sequence[str], xlabel: str, ylabel: str, height: int = 470,
+                gap: float = 0.06, equal: bool = False) -> dict[str, Any]:
+    """Panels side by side (one row); subplot titles as annotations."""
+    n = len(titles)
+    layout = base_layout(title=title, height=height, hover="closest")
+    layout["margin"].update(t=80, b=130)
+    layout["legend"].update(yanchor="top", y=-0.2)
+    w = (1.0 - gap * (n - 1)) / n
+    notes = []
+    for k, sub in enumerate(titles):
+        suffix = "" if k == 0 else str(k + 1)
+        left = k * (w + gap)
+        layout[f"xaxis{suffix}"] = axis(xlabel, domain=[left, left + w], anchor=f"y{suffix}")
+        extra: dict[str, Any] = {"scaleanchor": f"x{suffix}", "scaleratio": 1} if equal else {}
+        layout[f"yaxis{suffix}"] = axis(ylabel if k == 0 else "", anchor=f"x{suffix}", **extra)
+        notes.append({"text": sub, "x": left + w / 2, "y": 1.0, "xref": "paper", "yref": "paper",
+                      "xanchor": "center", "yanchor": "bottom", "showarrow": False, "font": {"size": 13}})
+    layout["annotations"] = notes
+    return layout
+
+
+def axes_of(row: int) -> dict[str, str]:
+    """Trace axis references of row/panel ``row`` (1-based)."""
+    suffix = "" if row == 1 else str(row)
+    return {"xaxis": f"x{suffix}", "yaxis": f"y{suffix}"}
+
+
+def line(x: Any, y: Any, name: str, color: str, *, width: float = 2.2, dash: str | None = None, row: int = 1,
+         legend: bool = True, group: str | None = None, mode: str = "lines", **extra: Any) -> dict[str, Any]:
+    """A scatter trace as a dict (numpy arrays are passed through)."""
+    trace: dict[str, Any] = {
+        "type": "scatter", "mode": mode, "x": x, "y": y, "name": name, "showlegend": legend,
+        "line": {"color": color, "width": width, **({"dash": dash} if dash else {})},
+        **axes_of(row), **extra,
+    }
+    if group:
+        trace["legendgroup"] = group
+    return trace
+
+
+def markers(x: Any, y: Any, name: str, color: str, *, size: float = 8, symbol: str = "circle-open", row: int = 1,
+            legend: bool = True, group: str | None = None, **extra: Any) -> dict[str, Any]:
+    """Markers only (e.g. the paper's black circles at re-plan instants)."""
+    trace = line(x, y, name, color, row=row, legend=legend, group=group, mode="markers", **extra)
+    trace["marker"] = {"color": color, "size": size, "symbol": symbol, "line": {"width": 2, "color": color}}
+    return trace
+
+
+def vlines(times: Sequence[float], lo: float, hi: float, *, name: str = "re-plan", row: int = 1,
+           legend: bool = True, color: str = REPLAN) -> dict[str, Any]:
+    """Dotted vertical lines at ``times`` spanning [lo, hi], as one trace."""
+    x: list[float | None] = []
+    y: list[float | None] = []
+    for t in times:
+        x += [float(t), float(t), None]
+        y += [lo, hi, None]
+    return line(x, y, name, color, width=1.0, dash="dot", row=row, legend=legend, group=name, hoverinfo="skip")
+
+
+def hline(x0: float, x1: float, value: float, name: str, *, row: int = 1, legend: bool = True,
+          color: str = LIMIT, dash: str = "dash") -> dict[str, Any]:
+    """A horizontal reference line (a limit) from ``x0`` to ``x1``."""
+    return line([x0, x1], [value, value], name, color, width=1.3, dash=dash, row=row, legend=legend, group=name)
+
+
+def span(*arrays: Any) -> tuple[float, float]:
+    """Finite range of the arrays, padded by 5 %."""
+    vals = np.concatenate([np.ravel(np.asarray(a, dtype=np.float64)) for a in arrays]) if arrays else np.zeros(1)
+    vals = vals[np.isfinite(vals)]
+    if not vals.size:
+        return 0.0, 1.0
+    lo, hi = float(vals.min()), float(vals.max())
+    pad = 0.05 * (hi - lo or 1.0)
+    return lo - pad, hi + pad
+
+
+def polylines(paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, S, 3) polylines → x, y, z with NaN separators (one trace for many lines)."""
+    p = np.asarray(paths, dtype=np.float64)
+    if p.ndim == 2:
+        p = p[None]
+    gap = np.full((p.shape[0], 1, 3), np.nan)
+    flat = np.concatenate([p, gap], axis=1).reshape(-1, 3)
+    return flat[:, 0], flat[:, 1], flat[:, 2]
+
+
+def figure(data: list[dict[str, Any]], layout: dict[str, Any]) -> "go.Figure":
+    """Wrap trace and layout dicts in a ``go.Figure``."""
+    import plotly.graph_objects as go
+
+    return go.Figure(data=data, layout=layout)
