@@ -79,7 +79,7 @@ VISIBLE_PROBE_JS = """
   const W = 256, H = 160;
   const small = document.createElement('canvas'); small.width = W; small.height = H;
   const ctx = small.getContext('2d', {willReadFrequently: true});
-  const st = window.__probe = {frames: 0, sig: 0, base: null, t0: null, hit: null};
+  const st = window.__probe = {frames: 0, sig: 0, base: null, t0: null, hit: null, last: 0, gaps: []};
   function signature() {
     ctx.clearRect(0, 0, W, H);
     ctx.drawImage(canvas, 0, 0, W, H);
@@ -88,21 +88,24 @@ VISIBLE_PROBE_JS = """
     for (let i = 0; i < d.length; i += 4) h = (Math.imul(h, 31) + d[i] * 7 + d[i + 1] * 3 + d[i + 2]) | 0;
     return h;
   }
-  function loop() {
+  function loop(now) {
     try { st.sig = signature(); } catch (e) { st.err = String(e); }
     st.frames++;
+    if (st.last) { st.gaps.push(now - st.last); if (st.gaps.length > 10) st.gaps.shift(); }
+    st.last = now;
     if (st.t0 !== null && st.hit === null && st.sig !== st.base) st.hit = performance.now();
     requestAnimationFrame(loop);
   }
   requestAnimationFrame(loop);
-  // the clock starts when the key that moves the slider goes down
-  document.addEventListener('keydown', () => {
+  // the clock starts when the pointer goes down on the slider (keys are not used: viser's
+  // camera also listens to the arrow keys, which would change the picture by itself)
+  document.addEventListener('pointerdown', () => {
     if (st.armed) { st.armed = false; st.base = st.sig; st.hit = null; st.t0 = performance.now(); }
   }, true);
 }
 """
 """In-page probe: a hash of the downsampled WebGL canvas every animation frame, and the
-time from a slider key press to the first frame whose pixels differ."""
+time from a click on a slider to the first frame whose pixels differ."""
 
 
 def slider_thumb(page, label: str):
@@ -114,11 +117,32 @@ def slider_thumb(page, label: str):
     return page.locator(f'[id="{target}"] [role=slider]')
 
 
-def _key_to_visible_ms(page, thumb, key: str, *, timeout_ms: float = 8000) -> float | None:
-    """Press ``key`` on a slider thumb; ms until the 3-D canvas shows a change (None: never)."""
-    thumb.focus()
+def click_slider(page, label: str, fraction: float) -> None:
+    """Click the track of the slider labelled ``label`` at ``fraction`` (0..1) of its length."""
+    import re
+
+    lab = page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).first
+    track = page.locator(f'[id="{lab.get_attribute("for")}"] .mantine-Slider-track')
+    box = track.bounding_box()
+    page.mouse.click(box["x"] + fraction * box["width"], box["y"] + box["height"] / 2)
+
+
+def wait_page_quiet(page, *, timeout_ms: float = 10000) -> None:
+    """Wait until the page renders smoothly again (the last 10 frames < 50 ms apart):
+    an earlier change's plots may still be drawing, which would delay the next click."""
+    try:
+        page.wait_for_function(
+            "window.__probe.gaps.length >= 10 && Math.max(...window.__probe.gaps) < 50", timeout=timeout_ms
+        )
+    except Exception:
+        pass  # a slow machine: measure anyway
+
+
+def _click_to_visible_ms(page, label: str, fraction: float, *, timeout_ms: float = 8000) -> float | None:
+    """Click a slider; ms until the 3-D canvas shows a change (None: no change seen)."""
+    wait_page_quiet(page)
     page.evaluate("() => { const s = window.__probe; s.t0 = null; s.hit = null; s.armed = true; }")
-    thumb.press(key)
+    click_slider(page, label, fraction)
     try:
         page.wait_for_function("window.__probe.hit !== null", timeout=timeout_ms, polling=20)
     except Exception:
@@ -128,10 +152,14 @@ def _key_to_visible_ms(page, thumb, key: str, *, timeout_ms: float = 8000) -> fl
 
 def _trivial_server(port: int):
     """A viser page with one slider that moves one box: the latency floor."""
+    import contextlib
+    import io
+
     import viser
 
-    server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-    slider = server.gui.add_slider("x", min=-3.0, max=3.0, step=0.1, initial_value=0.0)
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner
+        server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
+    slider = server.gui.add_slider("x", min=-3.0, max=3.0, step=0.01, initial_value=0.0)
     box = server.scene.add_box("/box", color=(220, 40, 40), dimensions=(0.6, 0.6, 0.6))
 
     @slider.on_update
@@ -153,6 +181,8 @@ def bench_ui(quick: bool) -> dict:
     """UI latency: control change → new scene flushed (server side, no browser), and
     slider key press → change visible in headless Chromium, the workbench against a
     trivial viser page moving one box, both measured in this run."""
+    import contextlib
+    import io
     import os
     import statistics
     import tempfile
@@ -173,7 +203,10 @@ def bench_ui(quick: bool) -> dict:
             wb.set_control(label, round(float(handle.value) + step, 4))
             wb.wait_idle(60)
         flushes = list(wb.stats.flush_ms)[before:]
+        missions = list(wb.stats.mission_ms)[-len(flushes):] if flushes else []
         out["ui_flush_ms"] = statistics.median(flushes) if flushes else None
+        # how much of it is the mission itself (the core), and how much the UI adds
+        out["ui_flush_mission_ms"] = statistics.median(missions) if missions else None
 
         if not os.access(CHROMIUM, os.X_OK):
             out["ui_visible_extra_ms"] = None
@@ -197,18 +230,19 @@ def bench_ui(quick: bool) -> dict:
                     thumb.wait_for(timeout=60000)
                     page.wait_for_timeout(3000)  # first render, plotly.js, fonts
                     page.evaluate(VISIBLE_PROBE_JS)
-                    pages[name] = (page, thumb)
+                    pages[name] = (page, label)
                 wb.wait_idle(60)
                 trials = 6 if quick else 20
                 samples: dict[str, list[float]] = {"trivial": [], "workbench": []}
                 misses = {"trivial": 0, "workbench": 0}
                 for i in range(trials):
-                    key = "ArrowRight" if (i // 2) % 2 == 0 else "ArrowLeft"
+                    # fresh slider positions (w1 from about 1.0 up to 4.0): no result is a repeat
+                    fraction = 0.1 + 0.3 * i / max(trials - 1, 1)
                     for name in ("trivial", "workbench"):  # interleaved, so load drifts hit both
-                        page, thumb = pages[name]
+                        page, label = pages[name]
                         page.bring_to_front()
                         page.wait_for_timeout(400)
-                        ms = _key_to_visible_ms(page, thumb, key)
+                        ms = _click_to_visible_ms(page, label, fraction)
                         if ms is None:
                             misses[name] += 1
                         else:
@@ -216,7 +250,8 @@ def bench_ui(quick: bool) -> dict:
                         wb.wait_idle(60)
                 ctx.close()
         finally:
-            trivial.stop()
+            with contextlib.redirect_stdout(io.StringIO()):  # "(viser) Server stopped"
+                trivial.stop()
         med = {k: (statistics.median(v) if v else None) for k, v in samples.items()}
         out["ui_visible_ms"] = {"trivial": med["trivial"], "workbench": med["workbench"]}
         if med["trivial"] is not None and med["workbench"] is not None:
@@ -229,10 +264,55 @@ def bench_ui(quick: bool) -> dict:
         wb.stop()
 
 
+def bench_sweep(quick: bool) -> dict:
+    """Sweep throughput through the embedded Dask cluster (workers = cores, warmed first)
+    against the batched simulator's own rate in this process on one batch of the same
+    number of missions; their ratio is ``sweep_efficiency``.  Missions fly the full 20 s
+    (1 mm docking radius), so every grid point costs the same."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    from workbench.mission import run_missions
+    from workbench.sweep import BatchStore, auto_batch_size, execute, open_client, plan_jobs, plan_sweep, warm_worker
+
+    n_seeds = 32 if quick else 200
+    plan = plan_sweep("default", vary=["planner.w1=1.5,2.0"], seeds=n_seeds,
+                      overrides=["mission.time_limit=20", "mission.r_dock=0.001"])
+    total = plan.n_missions
+    seeds = np.arange(total, dtype=np.int64) + plan.base.mission.seed
+    workers = os.cpu_count() or 1
+    size = auto_batch_size(total, plan.n_seeds, workers)
+    repeats = 1 if quick else 3
+    warm_worker(plan.scenarios[0].to_toml())  # the kernels in numba's cache before the workers start
+    best_ref = best_sweep = float("inf")
+    with open_client(workers=workers) as client:
+        client.run(warm_worker, plan.scenarios[0].to_toml())  # each worker process compiles/loads once
+        run_missions(plan.scenarios[0], seeds[:16])  # and this one (threads included)
+        for _ in range(repeats):  # interleaved, so the machine's other load hits both alike
+            t = time.perf_counter()
+            run_missions(plan.scenarios[0], seeds)
+            best_ref = min(best_ref, time.perf_counter() - t)
+            with tempfile.TemporaryDirectory() as tmp:
+                store = BatchStore(Path(tmp))
+                jobs = plan_jobs(plan, {}, batch_size=size)
+                t = time.perf_counter()
+                execute(client, plan, jobs, store)
+                best_sweep = min(best_sweep, time.perf_counter() - t)
+    sweep_rate, ref_rate = total / best_sweep, total / best_ref
+    return {
+        "sweep_missions_per_s": sweep_rate,
+        "sweep_inprocess_missions_per_s": ref_rate,
+        "sweep_efficiency": sweep_rate / ref_rate,
+        "sweep_setup": {"missions": total, "batch_size": size, "workers": workers},
+    }
+
+
 SECTIONS: dict[str, Section] = {
     "planner": bench_planner,
     "mission": bench_mission,
     "ui": bench_ui,
+    "sweep": bench_sweep,
 }
 
 TARGETS = {
@@ -241,6 +321,7 @@ TARGETS = {
     "missions_per_s": ("≥ 500 missions/s (2 cores)", lambda v: v >= 500.0),
     "ui_flush_ms": ("≤ 30 ms median", lambda v: v is not None and v <= 30.0),
     "ui_visible_extra_ms": ("≤ 100 ms median over a trivial viser page", lambda v: v is not None and v <= 100.0),
+    "sweep_efficiency": ("≥ 0.8 of the in-process batched rate", lambda v: v >= 0.8),
 }
 
 

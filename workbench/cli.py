@@ -231,6 +231,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from workbench.sweep import format_summary, run_sweep
+
+    result = run_sweep(
+        args.preset, vary=args.vary, seeds=args.seeds, out=args.out, scheduler=args.scheduler,
+        workers=args.workers, overrides=args.set, batch_size=args.batch_size, png=not args.no_png,
+        stream=sys.stderr, show_progress=not args.quiet,
+    )
+    if not args.quiet:
+        print(format_summary(result))
+    what = f"{result.flown} flown" + (", the rest resumed from disk" if result.resumed else "")
+    print(f"sweep: {len(result.rows)} missions ({what}) -> {result.out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from workbench.export import export_scenario
+
+    scenario = load_scenario(args.preset, args.set)
+    try:
+        result = export_scenario(scenario, args.out)
+    except OSError as exc:
+        raise UsageError(f"cannot write the snapshot to --out {args.out!r}: {exc.strerror or exc}") from None
+    for line in (result.image_error, result.viewer_error):
+        if line:
+            print(f"workbench export: {line}", file=sys.stderr)
+    print(f"wrote {len(result.files)} files to {args.out}; view offline: python -m http.server --directory {args.out}")
+    return 0 if result.complete else 1
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from workbench.reproduce import reproduce
+
+    if args.seeds < 1:
+        raise UsageError("--seeds must be an integer ≥ 1")
+    bar = _progress_bar("reproducing the paper", not args.quiet)
+    try:
+        result = reproduce(args.out, seeds=args.seeds, progress=(lambda f, _what: bar(f)) if bar else None)
+    except OSError as exc:
+        raise UsageError(f"cannot write the report to --out {args.out!r}: {exc.strerror or exc}") from None
+    if result.image_error:
+        print(f"workbench reproduce: {result.image_error}", file=sys.stderr)
+    print(f"wrote {args.out}/report.html and report.json ({len(result.rows)} rows, {len(result.figures)} figure files)")
+    return 0 if result.image_error is None else 1
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         from workbench.app import serve
@@ -242,7 +288,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="workbench", description="Aerial Docking Workbench")
+    parser = _Parser(prog="workbench", description="Aerial Docking Workbench (no command: serve the browser UI)")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     p = sub.add_parser("plan", help="solve one interception path from the command line")
@@ -265,6 +311,34 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
 
+    w = sub.add_parser("sweep", help="Monte Carlo parameter sweep on Dask (embedded cluster, or --scheduler)")
+    w.add_argument("preset", help="a preset file or the name of a shipped preset")
+    w.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=SPEC",
+                   help="a scalar key and its values: a list 0.5,1,2 or a range START:STOP:COUNT "
+                        "(ends included); repeat for more axes (the grid is their product)")
+    w.add_argument("--seeds", type=int, required=True, help="seeded missions per grid point (seed, seed+1, ...)")
+    w.add_argument("--out", required=True, metavar="DIR", help="output directory (re-run to resume)")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler, tcp://host:port (default: an embedded LocalCluster)")
+    w.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: cores)")
+    w.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
+    w.add_argument("--batch-size", type=int, default=None, help="missions per work unit (default: automatic)")
+    w.add_argument("--no-png", action="store_true", help="skip the PNG export of the plots (HTML only)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar or summary table")
+    w.set_defaults(func=_cmd_sweep)
+
+    x = sub.add_parser("export", help="write a snapshot of a mission: figures, recording, metrics, offline viewer")
+    x.add_argument("preset", help="a preset file or the name of a shipped preset")
+    x.add_argument("--out", required=True, metavar="DIR", help="output folder (serve it with python -m http.server)")
+    x.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
+    x.set_defaults(func=_cmd_export)
+
+    rp = sub.add_parser("reproduce", help="run every paper experiment; write report.html/report.json and figures")
+    rp.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    rp.add_argument("--seeds", type=int, default=10, help="seeds per statistical experiment (default 10)")
+    rp.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp.set_defaults(func=_cmd_reproduce)
+
     d = sub.add_parser("derive", help="print the symbolic derivation of the corrected planner")
     d.set_defaults(func=_cmd_derive)
 
@@ -274,20 +348,28 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
     b.set_defaults(func=_cmd_bench)
 
-    s = sub.add_parser("serve", help="serve the browser workbench")
-    s.add_argument("--preset", default=None)
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8080)
+    s = sub.add_parser("serve", help="serve the browser workbench (the default command)")
+    s.add_argument("--preset", default=None, help="a preset file or shipped preset name (default: presets/default.toml)")
+    s.add_argument("--host", default="127.0.0.1",
+                   help="interface to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
+    s.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
     s.set_defaults(func=_cmd_serve)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; ``argv`` defaults to ``sys.argv[1:]``.
+
+    The ``workbench`` command with no arguments serves the UI (``workbench serve``);
+    an explicit empty ``argv`` (``main([])``, as from Python) prints the help instead.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
-        parser.print_help()
-        return 0
+        if argv is not None:
+            parser.print_help()
+            return 0
+        args = parser.parse_args(["serve"])
     try:
         return int(args.func(args) or 0)
     except WorkbenchError as exc:

@@ -127,7 +127,12 @@ class Hypotheses:
         return self.positions.shape[0]
 
 
-@njit(cache=True, fastmath=True)
+# fastmath without reassociation or contraction: with them, a kernel compiled in this
+# process and the same kernel loaded from numba's cache can round differently, and a
+# seeded mission must give the same numbers in every process
+_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "afn"}
+
+@njit(cache=True, fastmath=_FASTMATH)
 def _cell_keys(p: np.ndarray, r: int, n: int, c: np.ndarray, inv_res: float, horizon: float, keys: np.ndarray) -> None:
     """Integer key of the cell of each projected position ``L + V horizon`` (21 bits per axis)."""
     lim = float(_CELL_LIMIT)

@@ -171,6 +171,11 @@ class FilterParams:
 
 
 # --- small numba helpers --------------------------------------------------------------
+# fastmath without reassociation or contraction: with them, a kernel compiled in this
+# process and the same kernel loaded from numba's cache can round differently, and a
+# seeded mission must give the same numbers in every process
+_FASTMATH = {"nnan", "ninf", "nsz", "arcp", "afn"}
+
 @njit(cache=True, inline="always")
 def _mix(z: np.uint64) -> np.uint64:
     """The splitmix64 output function (as in `workbench.rng.next_u64`)."""
@@ -179,7 +184,7 @@ def _mix(z: np.uint64) -> np.uint64:
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def fill_kernel_noise(state: np.ndarray, i: int, out: np.ndarray) -> None:
     """Fill ``out`` (1-D) with unit-variance, zero-mean kernel noise from stream ``i``.
 
@@ -210,7 +215,7 @@ def fill_kernel_noise(state: np.ndarray, i: int, out: np.ndarray) -> None:
     state[i] = s0 + np.uint64(n_draws) * _GOLDEN
 
 
-@njit(cache=True, inline="always", fastmath=True)
+@njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _fexp(x: float) -> float:
     """``exp(x)`` for ``x <= 0`` (clamped at -40), relative error ~1e-7, branch-free."""
     if x < -40.0:
@@ -226,53 +231,132 @@ def _fexp(x: float) -> float:
     return p * p
 
 
-@njit(cache=True, fastmath=True)
-def _lane_max(x: np.ndarray, acc: np.ndarray) -> float:
+# Reductions in a fixed order.  Without 'reassoc' LLVM may not reorder a running sum,
+# so a plain ``s += x[i]`` loop stays scalar.  These keep 8 explicit lanes (lane j
+# sums elements j, j + 8, j + 16, ...), combined as ((0+1)+(2+3))+((4+5)+(6+7)) and
+# then the tail in index order: the order is defined by the source, so every
+# compilation (fresh or cached, inlined or not) rounds the same, and the SLP
+# vectoriser maps the lanes onto SIMD registers.
+@njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _lane_sum(x: np.ndarray) -> float:
+    """``Σ x`` in the fixed 8-lane order (see above)."""
+    n = x.shape[0]
+    top = n - n % _LANES
+    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+    for i in range(0, top, _LANES):
+        s0 += x[i]
+        s1 += x[i + 1]
+        s2 += x[i + 2]
+        s3 += x[i + 3]
+        s4 += x[i + 4]
+        s5 += x[i + 5]
+        s6 += x[i + 6]
+        s7 += x[i + 7]
+    s = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+    for i in range(top, n):
+        s += x[i]
+    return s
+
+
+@njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _lane_sum_sq(x: np.ndarray) -> tuple[float, float]:
+    """``(Σ x, Σ x²)`` in the fixed 8-lane order."""
+    n = x.shape[0]
+    top = n - n % _LANES
+    s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = q7 = 0.0
+    for i in range(0, top, _LANES):
+        v0 = x[i]
+        v1 = x[i + 1]
+        v2 = x[i + 2]
+        v3 = x[i + 3]
+        v4 = x[i + 4]
+        v5 = x[i + 5]
+        v6 = x[i + 6]
+        v7 = x[i + 7]
+        s0 += v0
+        s1 += v1
+        s2 += v2
+        s3 += v3
+        s4 += v4
+        s5 += v5
+        s6 += v6
+        s7 += v7
+        q0 += v0 * v0
+        q1 += v1 * v1
+        q2 += v2 * v2
+        q3 += v3 * v3
+        q4 += v4 * v4
+        q5 += v5 * v5
+        q6 += v6 * v6
+        q7 += v7 * v7
+    s = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+    q = ((q0 + q1) + (q2 + q3)) + ((q4 + q5) + (q6 + q7))
+    for i in range(top, n):
+        s += x[i]
+        q += x[i] * x[i]
+    return s, q
+
+
+@njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _lane_max(x: np.ndarray) -> float:
     """Maximum of ``x`` with 8 independent lanes (a plain running max does not vectorise)."""
     n = x.shape[0]
-    for j in range(_LANES):
-        acc[j] = _NEG_BIG
     top = n - n % _LANES
-    for i0 in range(0, top, _LANES):
-        for j in range(_LANES):
-            v = x[i0 + j]
-            acc[j] = v if v > acc[j] else acc[j]
-    m = acc[0]
-    for j in range(1, _LANES):
-        m = acc[j] if acc[j] > m else m
+    m0 = m1 = m2 = m3 = m4 = m5 = m6 = m7 = _NEG_BIG
+    for i in range(0, top, _LANES):
+        v0 = x[i]
+        m0 = v0 if v0 > m0 else m0
+        v1 = x[i + 1]
+        m1 = v1 if v1 > m1 else m1
+        v2 = x[i + 2]
+        m2 = v2 if v2 > m2 else m2
+        v3 = x[i + 3]
+        m3 = v3 if v3 > m3 else m3
+        v4 = x[i + 4]
+        m4 = v4 if v4 > m4 else m4
+        v5 = x[i + 5]
+        m5 = v5 if v5 > m5 else m5
+        v6 = x[i + 6]
+        m6 = v6 if v6 > m6 else m6
+        v7 = x[i + 7]
+        m7 = v7 if v7 > m7 else m7
+    m0 = m1 if m1 > m0 else m0
+    m2 = m3 if m3 > m2 else m2
+    m4 = m5 if m5 > m4 else m4
+    m6 = m7 if m7 > m6 else m6
+    m0 = m2 if m2 > m0 else m0
+    m4 = m6 if m6 > m4 else m4
+    m = m4 if m4 > m0 else m0
     for i in range(top, n):
         m = x[i] if x[i] > m else m
     return m
 
 
-@njit(cache=True, fastmath=True)
-def _weight_sums(lw: np.ndarray, m: float) -> tuple[float, float]:
-    """``(Σw, Σw²)`` of ``w = exp(lw − m)`` (``m`` at least the maximum of ``lw``)."""
-    s = 0.0
-    s2 = 0.0
+@njit(cache=True, fastmath=_FASTMATH)
+def _fill_weights(lw: np.ndarray, m: float, out: np.ndarray) -> None:
+    """``out = exp(lw − m)`` (element-wise: vectorises)."""
     for i in range(lw.shape[0]):
-        w = _fexp(lw[i] - m)
-        s += w
-        s2 += w * w
-    return s, s2
+        out[i] = _fexp(lw[i] - m)
 
 
-@njit(cache=True, fastmath=True)
-def _ess_shifted(lw: np.ndarray, m: float) -> float:
-    """Effective sample size ``(Σw)² / Σw²`` of ``w = exp(lw − m)``."""
-    s, s2 = _weight_sums(lw, m)
+@njit(cache=True, fastmath=_FASTMATH)
+def _weight_sums(lw: np.ndarray, m: float, tmp: np.ndarray) -> tuple[float, float]:
+    """``(Σw, Σw²)`` of ``w = exp(lw − m)`` (``m`` at least the maximum of ``lw``); ``tmp`` receives ``w``."""
+    _fill_weights(lw, m, tmp)
+    return _lane_sum_sq(tmp)
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _ess_phi(lw: np.ndarray, inc: np.ndarray, phi: float, tmp: np.ndarray) -> float:
+    """ESS ``(Σw)² / Σw²`` of the log-weights ``lw + φ inc`` (used by tempering only)."""
+    for i in range(lw.shape[0]):
+        tmp[i] = lw[i] + phi * inc[i]
+    s, s2 = _weight_sums(tmp, _lane_max(tmp), tmp)
     return s * s / s2
 
 
-@njit(cache=True, fastmath=True)
-def _ess_phi(lw: np.ndarray, inc: np.ndarray, phi: float, tmp: np.ndarray, acc: np.ndarray) -> float:
-    """ESS of the log-weights ``lw + φ inc`` (used by tempering only)."""
-    for i in range(lw.shape[0]):
-        tmp[i] = lw[i] + phi * inc[i]
-    return _ess_shifted(tmp, _lane_max(tmp, acc))
-
-
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _increments(p: np.ndarray, ob: np.ndarray, ip: float, iv: float, out: np.ndarray) -> None:
     """Log-likelihood of observation ``ob`` (6,) for particles ``p`` (6, N) at the obs time."""
     x0, x1, x2, u0, u1, u2 = p[0], p[1], p[2], p[3], p[4], p[5]
@@ -304,7 +388,7 @@ def _cholesky6(a: np.ndarray, c: np.ndarray) -> None:
                 c[i, j] = s / c[j, j]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _weighted_moments(p: np.ndarray, r: int, w: np.ndarray, inv: float, mean: np.ndarray, cov: np.ndarray) -> None:
     """Weighted mean and covariance of run ``r``'s particles (weights ``w · inv``).
 
@@ -371,7 +455,7 @@ def _weighted_moments(p: np.ndarray, r: int, w: np.ndarray, inv: float, mean: np
             q += 1
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _systematic_indices(w: np.ndarray, inv: float, u0: float, idx: np.ndarray) -> None:
     """Parents of systematic resampling, without a data-dependent branch.
 
@@ -398,7 +482,7 @@ def _systematic_indices(w: np.ndarray, inv: float, u0: float, idx: np.ndarray) -
         idx[i] = total if total < n else n - 1
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _resample_run(
     r: int, p: np.ndarray, lw: np.ndarray, rng: np.ndarray, a: float, h: float,
     scratch: np.ndarray, cum: np.ndarray, z: np.ndarray, idx: np.ndarray, n_res: np.ndarray,
@@ -411,14 +495,9 @@ def _resample_run(
     """
     n = p.shape[2]
     lwr = lw[r]
-    acc = np.empty(_LANES)
-    m = _lane_max(lwr, acc)
-    sw = 0.0
-    for i in range(n):
-        w = _fexp(lwr[i] - m)  # weights below e^-40 of the best are negligible
-        cum[i] = w
-        sw += w
-    inv = 1.0 / sw
+    # weights below e^-40 of the best are negligible
+    _fill_weights(lwr, _lane_max(lwr), cum)
+    inv = 1.0 / _lane_sum(cum)
     mean = np.empty(6)
     cov = np.empty((6, 6))
     _weighted_moments(p, r, cum, inv, mean, cov)
@@ -462,7 +541,7 @@ def _resample_run(
     n_res[r] += 1
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _hist_advance(hist: np.ndarray, r: int, dt: float) -> None:
     """Move the history statistics' time origin forward by ``dt`` (τ_k → τ_k − dt)."""
     m = hist[r, 0]
@@ -473,7 +552,7 @@ def _hist_advance(hist: np.ndarray, r: int, dt: float) -> None:
         hist[r, 6 + a] -= dt * hist[r, 3 + a]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _hist_add(hist: np.ndarray, r: int, ob: np.ndarray) -> None:
     """Add an observation taken now (τ = 0) to the history statistics."""
     hist[r, 0] += 1.0
@@ -483,7 +562,7 @@ def _hist_add(hist: np.ndarray, r: int, ob: np.ndarray) -> None:
 
 
 # --- kernels ----------------------------------------------------------------------------
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _init_kernel(
     p: np.ndarray, lw: np.ndarray, rng: np.ndarray, first: np.ndarray, sd_p: float, sd_v: float,
     hist: np.ndarray,
@@ -506,7 +585,7 @@ def _init_kernel(
         _hist_add(hist, r, first[r])
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _update_run(
     r: int, p: np.ndarray, lw: np.ndarray, rng: np.ndarray, obs: np.ndarray, dt: float,
     ip: float, iv: float, qp: float, qv: float, thr: float, collapse: float, a: float, h: float,
@@ -517,7 +596,6 @@ def _update_run(
     n_obs = obs.shape[1]
     # work arrays live only during this call: a batch keeps just particles and
     # weights between calls (112 kB per run for N = 2000), which stays in cache
-    acc = np.empty(_LANES)
     idx = np.empty(n, dtype=np.int64)
     scratch = np.empty((1, 6, n))
     z = np.empty((1, 6 * n))
@@ -540,7 +618,7 @@ def _update_run(
     # ESS reference: an upper bound of max(lw) (the last log-sum-exp); increments are
     # ≤ 0, so exp(lw − m_ref) ≤ 1 and one fused pass gives weights and the ESS
     # (a separate max pass would cost a third of the step)
-    m_ref = _lane_max(lwr, acc)
+    m_ref = _lane_max(lwr)
     for k in range(n_obs):
         t_k = (k + 1) * dt
         tau = t_k - t_ref
@@ -548,8 +626,7 @@ def _update_run(
         _hist_advance(hist, r, dt)
         _hist_add(hist, r, ob)
         y0, y1, y2, v0, v1, v2 = ob[0], ob[1], ob[2], ob[3], ob[4], ob[5]
-        s = 0.0
-        s2 = 0.0
+        # element-wise pass (vectorises), then the fixed-order lane sums
         for i in range(n):
             a0 = y0 - x0[i] - u0[i] * tau
             a1 = y1 - x1[i] - u1[i] * tau
@@ -559,14 +636,13 @@ def _update_run(
             b2 = v2 - u2[i]
             l = lwr[i] - (ip * (a0 * a0 + a1 * a1 + a2 * a2) + iv * (b0 * b0 + b1 * b1 + b2 * b2))
             lwr[i] = l
-            w = _fexp(l - m_ref)
-            s += w
-            s2 += w * w
+            wk[i] = _fexp(l - m_ref)
+        s, s2 = _lane_sum_sq(wk)
         if s < 1e-9:
             # the best weight fell > 20 below the reference: clamping at e^-40 could
             # distort the ESS, so redo it against the exact maximum
-            m_ref = _lane_max(lwr, acc)
-            s, s2 = _weight_sums(lwr, m_ref)
+            m_ref = _lane_max(lwr)
+            s, s2 = _weight_sums(lwr, m_ref, wk)
         ess = s * s / s2
         m_ref += math.log(s)
         ess_out[r] = ess
@@ -590,7 +666,7 @@ def _update_run(
         rem = 1.0
         step = rem
         for stage in range(_MAX_STAGES):
-            e_rem = _ess_phi(lwr, ik, rem, wk, acc)
+            e_rem = _ess_phi(lwr, ik, rem, wk)
             if e_rem >= need or stage == _MAX_STAGES - 1:
                 for i in range(n):
                     lwr[i] += rem * ik[i]
@@ -604,18 +680,18 @@ def _update_run(
             # halve from a cap (4 × the previous stage's step) until the ESS holds,
             # then bisect between that and twice it
             hi = min(rem, 4.0 * step)
-            if _ess_phi(lwr, ik, hi, wk, acc) >= need:
+            if _ess_phi(lwr, ik, hi, wk) >= need:
                 phi = hi
             else:
                 lo = hi
                 for _ in range(_HALVINGS):
                     lo *= 0.5
-                    if _ess_phi(lwr, ik, lo, wk, acc) >= need:
+                    if _ess_phi(lwr, ik, lo, wk) >= need:
                         break
                 hi = min(2.0 * lo, rem)
                 for _ in range(_BISECT):
                     mid = 0.5 * (lo + hi)
-                    if _ess_phi(lwr, ik, mid, wk, acc) >= need:
+                    if _ess_phi(lwr, ik, mid, wk) >= need:
                         lo = mid
                     else:
                         hi = mid
@@ -626,7 +702,7 @@ def _update_run(
             _resample_run(r, p, lw, rng, a, h, scratch[0], wk, z[0], idx, n_res)
             rem -= phi
             _increments(p[r], ob, ip, iv, ik)
-        m_ref = _lane_max(lwr, acc)
+        m_ref = _lane_max(lwr)
     tau = n_obs * dt - t_ref
     for i in range(n):
         x0[i] += u0[i] * tau
@@ -658,29 +734,23 @@ def _pool() -> ThreadPoolExecutor:
         return _POOL
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _exp_weights(lw: np.ndarray, out: np.ndarray, normalise: bool) -> None:
     """``out = exp(lw − max)`` per run, optionally normalised to sum 1.
 
     Uses the vectorised ``exp`` (relative error ~3e-7; weights below e^-40 of the
     best, i.e. 4e-18, are raised to that): 3× faster than ``np.exp`` here.
     """
-    acc = np.empty(_LANES)
     for r in range(lw.shape[0]):
         row = lw[r]
-        m = _lane_max(row, acc)
-        s = 0.0
-        for i in range(row.shape[0]):
-            v = _fexp(row[i] - m)
-            out[r, i] = v
-            s += v
+        _fill_weights(row, _lane_max(row), out[r])
         if normalise:
-            inv = 1.0 / s
+            inv = 1.0 / _lane_sum(out[r])
             for i in range(row.shape[0]):
                 out[r, i] *= inv
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _history_loglik_kernel(p: np.ndarray, hist: np.ndarray, ip: float, iv: float, out: np.ndarray) -> None:
     """Log-likelihood (up to a per-run constant) of every observation so far, per particle.
 

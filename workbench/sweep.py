@@ -1,0 +1,987 @@
+"""`workbench sweep`: Monte Carlo parameter sweeps on Dask (``dask.distributed``).
+
+A sweep is the product grid of one or more ``--vary`` axes over a preset; every grid
+point flies the same N seeded missions, seeds ``mission.seed + 0..N-1`` exactly as
+``workbench run --seeds N`` does, so a sweep row equals the matching `workbench run`
+mission.  The work units are batches of missions of one grid point, flown by the
+batched simulator (`run_missions`) on Dask workers: an embedded `LocalCluster` by
+default, or the cluster whose scheduler address is given.
+
+Nothing is lost: every finished batch is written, as soon as it streams back, to its own
+small JSON file under ``DIR/batches/`` (temp name, then `os.replace`).  Running the same
+command again skips the missions already on disk; ``DIR/manifest.json`` (the scenario's
+TOML text, the vary axes, the seeds) makes sure it *is* the same command.  The final
+outputs are assembled from the batch files alone:
+
+* ``missions.csv`` / ``missions.parquet``: one row per mission (grid point index, grid
+  values, seed, every mission metric), sorted by grid point then seed;
+* ``summary.json``: per grid point, the success rate with its 95 % Wilson interval and
+  mean/median time to dock, contact speed, snap and the other metrics;
+* ``success_rate.html|png`` and ``time_to_dock.html|png``: heatmaps over the first two
+  axes (pooled over any further axes), or line plots for a single axis.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import logging
+import math
+import os
+import sys
+import time
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterator, Mapping, Sequence, TextIO
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+    from workbench.scenario import Scenario
+
+MANIFEST_NAME = "manifest.json"
+BATCH_DIR = "batches"
+MANIFEST_KIND = "workbench-sweep"
+SCHEDULER_TIMEOUT_S = 5.0
+"""How long to wait for a ``--scheduler`` to answer before giving up."""
+MIN_BATCH = 16
+"""Smallest automatic batch (below this the per-mission cost of a batch climbs steeply)."""
+MAX_BATCH = 128
+"""Largest automatic batch (bounds a worker's memory and the work an interrupt loses)."""
+BATCHES_PER_SLOT = 4
+"""Aim for this many batches per worker thread, so the last batches balance out."""
+TASK_RETRIES = 3
+"""Dask retries of a batch whose task raised (a lost worker is rescheduled regardless)."""
+
+METRIC_TYPES: dict[str, str] = {
+    "docked": "bool", "status": "string", "time_to_dock": "float", "miss_distance": "float",
+    "contact_speed": "float", "peak_speed": "float", "peak_accel": "float", "peak_tilt_deg": "float",
+    "snap_xy_flown": "float", "snap_xy_reference": "float", "replans": "int", "commit_time": "float",
+    "flight_time": "float",
+}
+"""Column types of the known mission metrics (any other metric's type is inferred)."""
+
+OUTPUT_FILES = ("missions.csv", "missions.parquet", "summary.json", "success_rate.html", "time_to_dock.html")
+
+
+class SweepError(WorkbenchError):
+    """A sweep cannot start or cannot go on (bad input, unreachable cluster, foreign DIR)."""
+
+
+# --- the grid ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One ``--vary`` axis.
+
+    Attributes:
+        key: ``section.key`` of a scalar numeric scenario field.
+        spec: The SPEC text as given.
+        values: The grid values, in order.
+    """
+
+    key: str
+    spec: str
+    values: tuple[float | int, ...]
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated sweep: base scenario, axes, grid points and seeds.
+
+    Attributes:
+        base: The preset with its ``--set`` overrides.
+        axes: The vary axes (grid = their product, the last axis varying fastest).
+        n_seeds: Missions per grid point.
+        points: Grid values per point, ``{key: value}``.
+        scenarios: The scenario of each grid point.
+    """
+
+    base: "Scenario"
+    axes: tuple[Axis, ...]
+    n_seeds: int
+    points: tuple[dict[str, float | int], ...]
+    scenarios: tuple["Scenario", ...]
+
+    @property
+    def seeds(self) -> np.ndarray:
+        """The seeds flown at every grid point, ``mission.seed + 0..N-1``."""
+        return np.arange(self.n_seeds, dtype=np.int64) + self.base.mission.seed
+
+    @property
+    def n_missions(self) -> int:
+        return len(self.points) * self.n_seeds
+
+    def manifest(self) -> dict[str, Any]:
+        """What `DIR/manifest.json` stores; `identity` of it decides whether DIR may be resumed."""
+        return {
+            "kind": MANIFEST_KIND,
+            "scenario_toml": self.base.to_toml(),
+            "vary": [{"key": a.key, "spec": a.spec, "values": list(a.values)} for a in self.axes],
+            "seeds": {"count": self.n_seeds, "first": int(self.base.mission.seed)},
+        }
+
+    def token(self) -> str:
+        """A short hash of the sweep's identity (names its Dask tasks)."""
+        text = json.dumps(manifest_identity(self.manifest()), sort_keys=True)
+        return hashlib.blake2b(text.encode(), digest_size=6).hexdigest()
+
+
+def manifest_identity(manifest: Mapping[str, Any]) -> dict[str, Any]:
+    """The parts of a manifest that must match for a resume: scenario, axes, seeds."""
+    vary = manifest.get("vary")
+    return {
+        "scenario_toml": manifest.get("scenario_toml"),
+        "vary": [[v.get("key"), v.get("values")] for v in vary] if isinstance(vary, list) else vary,
+        "seeds": manifest.get("seeds"),
+    }
+
+
+def scalar_keys() -> dict[str, type]:
+    """The scenario keys ``--vary`` accepts, ``{"section.key": int | float}``.
+
+    Only scalar numeric fields qualify (vectors such as ``leader.velocity``, strings and
+    booleans do not); ``mission.seed`` is excluded because ``--seeds`` sets the seeds.
+    """
+    from workbench.scenario import field_docs
+
+    out: dict[str, type] = {}
+    for section, entries in field_docs().items():
+        for key, (default, allowed, _doc) in entries.items():
+            if isinstance(default, bool) or not isinstance(default, (int, float)):
+                continue
+            out[f"{section}.{key}"] = int if "integer" in allowed else float
+    out.pop("mission.seed", None)
+    return out
+
+
+def _check_key(key: str) -> type:
+    from workbench.scenario import field_docs
+
+    docs = field_docs()
+    scalars = scalar_keys()
+    if key in scalars:
+        return scalars[key]
+    if key.count(".") != 1:
+        raise SweepError(f"--vary {key!r}: expected SECTION.KEY=SPEC, e.g. planner.w1=0.5,1,2")
+    section, name = key.split(".")
+    if section not in docs:
+        raise SweepError(f"--vary: unknown section {section!r} in {key!r}; sections: {', '.join(docs)}")
+    if key == "mission.seed":
+        raise SweepError("--vary: mission.seed is set by --seeds (seeds mission.seed + 0..N-1); vary another key")
+    numeric = ", ".join(k.split(".")[1] for k in scalars if k.startswith(section + "."))
+    if name not in docs[section]:
+        raise SweepError(f"--vary: unknown key {key!r}; scalar keys of [{section}]: {numeric}")
+    allowed = docs[section][name][1]
+    raise SweepError(
+        f"--vary: {key} is not a scalar number (it takes {allowed}); --vary takes only scalar numeric keys "
+        f"(of [{section}]: {numeric}); set other keys with --set"
+    )
+
+
+def _clean(value: float) -> float:
+    """``value`` rounded to 12 significant digits, so ``0.1:0.3:3`` gives 0.2, not 0.20000000000000001."""
+    return float(f"{value:.12g}")
+
+
+def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int, ...]:
+    """The grid values of SPEC: a list ``0.5,1,2`` (parentheses optional) or a range
+    ``START:STOP:COUNT`` (COUNT ≥ 2 evenly spaced values, both ends included).
+
+    Args:
+        key: The key being varied (for messages).
+        spec: The SPEC text.
+        kind: ``int`` for integer keys (values must be whole numbers), else ``float``.
+
+    Raises:
+        SweepError: Unparsable, non-finite, duplicated or non-integral values.
+    """
+    text = spec.strip()
+    if len(text) >= 2 and text[0] + text[-1] in ("()", "[]"):
+        text = text[1:-1].strip()
+    hint = (f"--vary {key}={spec}: cannot parse {spec!r}: expected a list V1,V2,... "
+            f"or a range START:STOP:COUNT (COUNT ≥ 2 values, both ends included)")
+    try:
+        if ":" in text:
+            parts = [p.strip() for p in text.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop = float(parts[0]), float(parts[1])
+            count = int(parts[2])
+            if count < 2 or not (math.isfinite(start) and math.isfinite(stop)):
+                raise ValueError
+            raw = [_clean(v) for v in np.linspace(start, stop, count)]
+        else:
+            raw = [float(p) for p in text.split(",")]
+            if not raw or not all(math.isfinite(v) for v in raw):
+                raise ValueError
+    except ValueError:
+        raise SweepError(hint) from None
+    values: list[float | int] = []
+    for v in raw:
+        if kind is int:
+            if not float(v).is_integer():
+                raise SweepError(f"--vary {key}={spec}: {key} takes integers, but SPEC gives {v:g}")
+            values.append(int(v))
+        else:
+            values.append(float(v))
+    if len(set(values)) != len(values):
+        raise SweepError(f"--vary {key}={spec}: SPEC repeats a value; each grid value must be distinct")
+    return tuple(values)
+
+
+def plan_sweep(
+    preset: str | Path,
+    *,
+    vary: Sequence[str],
+    seeds: int,
+    overrides: Sequence[str] = (),
+) -> SweepPlan:
+    """Validate a sweep command and build its grid (no work is done).
+
+    Args:
+        preset: A preset file or the name of a shipped preset.
+        vary: ``KEY=SPEC`` items, one per axis.
+        seeds: Missions per grid point (≥ 1).
+        overrides: ``section.key=value`` applied to the preset first (like ``--set``).
+
+    Raises:
+        SweepError: Bad keys, specs, counts; `ScenarioError` for out-of-range values.
+    """
+    from workbench.scenario import Scenario, ScenarioError
+
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise SweepError(f"--seeds must be an integer ≥ 1, got {seeds!r}")
+    if not vary:
+        raise SweepError("give at least one --vary KEY=SPEC, e.g. --vary planner.w1=0.5,1,2")
+    base = Scenario.load(preset).with_overrides(overrides)
+    axes: list[Axis] = []
+    for item in vary:
+        if "=" not in item:
+            raise SweepError(f"--vary {item!r}: expected KEY=SPEC, e.g. planner.w1=0.5,1,2 or planner.w1=0.5:3:6")
+        key, spec = (s.strip() for s in item.split("=", 1))
+        kind = _check_key(key)
+        if any(a.key == key for a in axes):
+            raise SweepError(f"--vary {key} is given twice; give each key once")
+        values = parse_spec(key, spec, kind=kind)
+        section, name = key.split(".")
+        for v in values:  # each value alone, for a message naming the axis
+            try:
+                base.set(section, name, v)
+            except ScenarioError as exc:
+                raise ScenarioError(exc.name, exc.value, f"{exc.allowed} (in --vary {key}={spec})") from None
+        axes.append(Axis(key=key, spec=spec, values=values))
+    points: list[dict[str, float | int]] = []
+    scenarios: list[Scenario] = []
+    for combo in itertools.product(*(a.values for a in axes)):
+        values = {a.key: v for a, v in zip(axes, combo)}
+        data: dict[str, dict[str, Any]] = {}
+        for key, v in values.items():
+            section, name = key.split(".")
+            data.setdefault(section, {})[name] = v
+        try:
+            scenarios.append(Scenario.from_dict(data, base=base))
+        except ScenarioError as exc:
+            where = ", ".join(f"{k}={v:g}" for k, v in values.items())
+            raise ScenarioError(exc.name, exc.value, f"{exc.allowed} (at grid point {where})") from None
+        points.append(values)
+    return SweepPlan(base=base, axes=tuple(axes), n_seeds=seeds, points=tuple(points), scenarios=tuple(scenarios))
+
+
+# --- the work unit (runs on a Dask worker) ---------------------------------------------------
+
+
+def run_batch(scenario_toml: str, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """Fly one batch of missions of one scenario; the rows of `MissionBatch.to_json`.
+
+    Runs on a Dask worker, one batch per worker thread, so the simulator runs serially
+    inside it (results are identical either way).
+
+    Args:
+        scenario_toml: The grid point's scenario as TOML text.
+        seeds: The seeds to fly.
+    """
+    from workbench.mission import run_missions
+    from workbench.scenario import Scenario
+
+    scenario = Scenario.from_toml(scenario_toml)
+    batch = run_missions(scenario, np.asarray(list(seeds), dtype=np.int64), parallel=False)
+    return batch.to_json()["missions"]
+
+
+def warm_worker(scenario_toml: str | None = None) -> bool:
+    """Compile (or load from numba's cache) the simulator's kernels in this process.
+
+    Args:
+        scenario_toml: Fly this scenario's kernels (default: the default scenario's).
+    """
+    from workbench.scenario import Scenario
+
+    scenario = Scenario.from_toml(scenario_toml) if scenario_toml is not None else Scenario()
+    m = scenario.mission
+    short = scenario.set("mission", "time_limit", max(0.1, min(m.time_limit, 2 * m.replan_period)))
+    run_batch(short.to_toml(), [m.seed])
+    return True
+
+
+# --- batch files ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Job:
+    """One batch to fly: a grid point and some of its seeds."""
+
+    point: int
+    seeds: tuple[int, ...]
+
+
+class BatchStore:
+    """The finished batches of a sweep, one JSON file each under ``DIR/batches/``.
+
+    Args:
+        out: The sweep's output directory.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.dir = Path(out) / BATCH_DIR
+
+    def write(self, point: int, missions: list[dict[str, Any]]) -> Path:
+        """Store one finished batch atomically (temp file, fsync, `os.replace`)."""
+        self.dir.mkdir(parents=True, exist_ok=True)
+        seeds = [int(m["seed"]) for m in missions]
+        path = self.dir / f"p{point:05d}_s{min(seeds)}-{max(seeds)}_n{len(seeds)}.json"
+        tmp = self.dir / f".{path.name}.{os.getpid()}.tmp"
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump({"point": point, "missions": missions}, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+        return path
+
+    def files(self) -> list[Path]:
+        """The finished batch files (sorted by name)."""
+        return sorted(self.dir.glob("p*.json")) if self.dir.is_dir() else []
+
+    def load(self, plan: SweepPlan, *, stream: TextIO | None = None) -> dict[tuple[int, int], dict[str, Any]]:
+        """Every finished mission, ``{(point, seed): row}`` (first copy wins; leftovers of
+        interrupted writes are removed, unreadable files reported and removed)."""
+        if self.dir.is_dir():
+            for tmp in self.dir.glob(".*.tmp"):
+                with suppress(OSError):
+                    tmp.unlink()
+        wanted = set(int(s) for s in plan.seeds)
+        done: dict[tuple[int, int], dict[str, Any]] = {}
+        for path in self.files():
+            try:
+                data = json.loads(path.read_text(encoding="utf-8"))
+                point = int(data["point"])
+                missions = data["missions"]
+                if not (0 <= point < len(plan.points)) or not all(int(m["seed"]) in wanted for m in missions):
+                    raise ValueError("grid point or seeds outside this sweep")
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                if stream is not None:
+                    print(f"sweep: dropping unreadable batch file {path.name} ({exc}); its missions run again",
+                          file=stream)
+                with suppress(OSError):
+                    path.unlink()
+                continue
+            for m in missions:
+                done.setdefault((point, int(m["seed"])), m)
+        return done
+
+
+def check_out_dir(out: Path, plan: SweepPlan) -> bool:
+    """Whether ``out`` holds an earlier run of this same sweep (resume) or is new.
+
+    Raises:
+        SweepError: ``out`` was made by a different sweep command, or is a non-empty
+            directory that is not a sweep's.
+    """
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {out} is a file, not a directory")
+    if not out.is_dir() or not any(out.iterdir()):
+        return False
+    path = out / MANIFEST_NAME
+    if not path.is_file():
+        raise SweepError(f"--out {out} is not empty and holds no sweep manifest; give a new or empty directory")
+    try:
+        stored = json.loads(path.read_text(encoding="utf-8"))
+        if stored.get("kind") != MANIFEST_KIND:
+            raise ValueError
+    except (OSError, ValueError, AttributeError):
+        raise SweepError(f"--out {out}: {MANIFEST_NAME} is not a sweep manifest; give a new or empty directory") from None
+    mine, theirs = manifest_identity(plan.manifest()), manifest_identity(stored)
+    if mine != theirs:
+        names = {"scenario_toml": "preset/--set", "vary": "--vary", "seeds": "--seeds"}
+        diff = ", ".join(names[k] for k in mine if mine[k] != theirs.get(k))
+        raise SweepError(
+            f"--out {out} holds a sweep made by a different command (differs in {diff}); "
+            f"re-run that command to resume it, or give a new --out"
+        )
+    return True
+
+
+def _write_json_atomic(path: Path, data: Any) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def plan_jobs(plan: SweepPlan, done: Mapping[tuple[int, int], Any], *, batch_size: int) -> list[Job]:
+    """The batches still to fly: every grid point's missing seeds, in balanced chunks of ≤ ``batch_size``."""
+    jobs: list[Job] = []
+    for point in range(len(plan.points)):
+        missing = [int(s) for s in plan.seeds if (point, int(s)) not in done]
+        if not missing:
+            continue
+        n_chunks = math.ceil(len(missing) / batch_size)
+        for chunk in np.array_split(np.array(missing, dtype=np.int64), n_chunks):
+            jobs.append(Job(point=point, seeds=tuple(int(s) for s in chunk)))
+    return jobs
+
+
+def auto_batch_size(n_missions: int, n_seeds: int, slots: int) -> int:
+    """Missions per batch: about `BATCHES_PER_SLOT` batches per worker thread, within
+    [`MIN_BATCH`, `MAX_BATCH`] and never more than one grid point's seeds.
+
+    Args:
+        n_missions: Missions still to fly.
+        n_seeds: Seeds per grid point.
+        slots: Worker threads of the cluster.
+    """
+    target = math.ceil(n_missions / (max(slots, 1) * BATCHES_PER_SLOT))
+    return max(1, min(n_seeds, MAX_BATCH, max(MIN_BATCH, target)))
+
+
+# --- the cluster ---------------------------------------------------------------------------
+
+
+def check_address(address: str) -> None:
+    """Raise `SweepError` unless ``address`` reads as a scheduler address, ``[proto://]host:port``."""
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import backends
+
+    try:
+        proto, loc = parse_address(address)
+        if proto not in backends:
+            raise ValueError(f"unknown scheme {proto!r}; known: {', '.join(sorted(backends))}")
+        if proto != "inproc":
+            parse_host_port(loc)
+    except (ValueError, TypeError) as exc:
+        raise SweepError(f"--scheduler {address!r} is not a scheduler address ({exc}); expected tcp://host:port") from None
+
+
+@contextmanager
+def open_client(
+    *, scheduler: str | None = None, workers: int | None = None, timeout: float = SCHEDULER_TIMEOUT_S
+) -> Iterator["Client"]:
+    """A Dask client: on the cluster at ``scheduler``, or on an embedded `LocalCluster`.
+
+    Args:
+        scheduler: Address of a running scheduler (``tcp://host:port``); None starts a
+            LocalCluster on this machine (processes, one thread each).
+        workers: LocalCluster worker processes (default: the number of cores).
+        timeout: Seconds to wait for ``scheduler`` to answer.
+
+    Raises:
+        SweepError: The scheduler does not answer within ``timeout``.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        check_address(scheduler)
+        try:
+            client = Client(scheduler, timeout=timeout, set_as_default=False)
+        except Exception as exc:  # OSError, TimeoutError, ValueError (bad address) ...
+            reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise SweepError(f"--scheduler {scheduler}: cannot reach a Dask scheduler within {timeout:g} s ({reason})") from None
+        try:
+            yield client
+        finally:
+            with suppress(Exception):
+                client.close(timeout=10)
+        return
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(
+        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None, silence_logs=logging.ERROR,
+    )
+    try:
+        client = Client(cluster, set_as_default=False)
+        try:
+            yield client
+        finally:
+            with suppress(Exception):
+                client.close(timeout=10)
+    finally:
+        with suppress(Exception):
+            cluster.close(timeout=20)
+
+
+def worker_slots(client: "Client") -> int:
+    """Worker threads the cluster has now (at least 1)."""
+    with suppress(Exception):
+        workers = client.scheduler_info().get("workers", {})
+        return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+    return 1
+
+
+class Progress:
+    """A progress bar on a stream: redrawn in place on a terminal, a line per 10 % otherwise.
+
+    Args:
+        total: Missions to fly.
+        stream: Where to draw (None: silent).
+        label: Text before the bar.
+    """
+
+    def __init__(self, total: int, *, stream: TextIO | None, label: str = "sweep") -> None:
+        self.total, self.done, self.stream, self.label = total, 0, stream, label
+        self.t0 = time.perf_counter()
+        self._tty = bool(stream is not None and hasattr(stream, "isatty") and stream.isatty())
+        self._last_draw = 0.0
+        self._last_decile = -1
+        self._drawn = False
+
+    def advance(self, n: int) -> None:
+        """Count ``n`` more finished missions."""
+        self.done += n
+        if self.stream is None or self.total <= 0:
+            return
+        now = time.perf_counter()
+        frac = min(self.done / self.total, 1.0)
+        if self._tty:
+            if now - self._last_draw < 0.1 and self.done < self.total:
+                return
+            self._last_draw = now
+        else:
+            decile = int(frac * 10)
+            if decile == self._last_decile:
+                return
+            self._last_decile = decile
+        rate = self.done / max(now - self.t0, 1e-9)
+        bar = "#" * int(frac * 25)
+        line = f"{self.label} [{bar:<25}] {self.done}/{self.total} missions {frac * 100:3.0f}% {rate:,.0f}/s"
+        self.stream.write(("\r" + line) if self._tty else (line + "\n"))
+        self.stream.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        """End the bar's line."""
+        if self.stream is not None and self._tty and self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
+
+
+def execute(
+    client: "Client",
+    plan: SweepPlan,
+    jobs: Sequence[Job],
+    store: BatchStore,
+    *,
+    progress: Progress | None = None,
+    retries: int = TASK_RETRIES,
+) -> int:
+    """Fly ``jobs`` on the cluster, writing each batch to ``store`` as it finishes.
+
+    Args:
+        client: A connected Dask client.
+        plan: The sweep.
+        jobs: The batches to fly.
+        store: Where finished batches go.
+        progress: Counts finished missions.
+        retries: Dask retries of a failing batch.
+
+    Returns:
+        The number of missions flown.
+
+    Raises:
+        SweepError: A batch failed on the cluster after its retries.
+    """
+    from distributed import as_completed
+
+    if not jobs:
+        return 0
+    tomls = {p: plan.scenarios[p].to_toml() for p in sorted({j.point for j in jobs})}
+    token = plan.token()
+    keys = [f"workbench-sweep-{token}-p{j.point}-s{j.seeds[0]}-n{len(j.seeds)}" for j in jobs]
+    futures = client.map(
+        run_batch, [tomls[j.point] for j in jobs], [list(j.seeds) for j in jobs],
+        key=keys, retries=retries, pure=False,
+    )
+    by_key = {f.key: j for f, j in zip(futures, jobs)}
+    flown = 0
+    try:
+        for fut in as_completed(futures, loop=client.loop):
+            job = by_key[fut.key]
+            try:
+                missions = fut.result()
+            except Exception as exc:
+                raise SweepError(
+                    f"batch of grid point {job.point} (seeds {job.seeds[0]}..{job.seeds[-1]}) failed on the "
+                    f"cluster: {type(exc).__name__}: {exc}; finished batches are kept, re-run to resume"
+                ) from None
+            store.write(job.point, missions)
+            fut.release()
+            flown += len(missions)
+            if progress is not None:
+                progress.advance(len(missions))
+    finally:
+        with suppress(Exception):
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                client.cancel(pending)
+    return flown
+
+
+# --- outputs -------------------------------------------------------------------------------
+
+
+def wilson_interval(k: int, n: int, *, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval of a success rate ``k/n`` (95 % by default).
+
+    Args:
+        k: Successes.
+        n: Trials (0 gives the vacuous interval [0, 1]).
+        z: Normal quantile of the confidence level.
+    """
+    if n <= 0:
+        return 0.0, 1.0
+    p = k / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1.0 - p) / n + z * z / (4.0 * n * n)) / denom
+    lo = 0.0 if k <= 0 else max(0.0, centre - half)  # the bounds are exactly 0 and 1 at the edges
+    hi = 1.0 if k >= n else min(1.0, centre + half)
+    return lo, hi
+
+
+def assemble(plan: SweepPlan, done: Mapping[tuple[int, int], Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """The tidy table: one row per mission, sorted by grid point then seed.
+
+    Raises:
+        SweepError: A mission of the grid is missing from ``done``.
+    """
+    rows: list[dict[str, Any]] = []
+    for point, values in enumerate(plan.points):
+        for seed in plan.seeds:
+            mission = done.get((point, int(seed)))
+            if mission is None:
+                raise SweepError(f"grid point {point} seed {int(seed)} is missing from {BATCH_DIR}/; re-run to complete")
+            row: dict[str, Any] = {"point": point, **values, "seed": int(seed)}
+            row.update((k, v) for k, v in mission.items() if k != "seed")
+            rows.append(row)
+    return rows
+
+
+def summarise_points(plan: SweepPlan, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per grid point: success rate with its 95 % Wilson interval and the metrics' mean/median."""
+    from workbench.mission.metrics import summarise
+
+    by_point: dict[int, list[Mapping[str, Any]]] = {}
+    for r in rows:
+        by_point.setdefault(int(r["point"]), []).append(r)
+    out = []
+    for point, values in enumerate(plan.points):
+        missions = [dict(r) for r in by_point.get(point, [])]
+        k = sum(1 for m in missions if m["docked"])
+        lo, hi = wilson_interval(k, len(missions))
+        entry: dict[str, Any] = {"point": point, "values": dict(values), "docked": k}
+        stats = summarise(missions)
+        entry["missions"] = stats.pop("missions")
+        entry["success_rate"] = stats.pop("success_rate", None)
+        entry["success_rate_ci95"] = [lo, hi]
+        entry.update(stats)
+        out.append(entry)
+    return out
+
+
+def _column_type(name: str, plan: SweepPlan) -> str:
+    if name in ("point", "seed"):
+        return "int"
+    for a in plan.axes:
+        if a.key == name:
+            return "int" if all(isinstance(v, int) for v in a.values) else "float"
+    return METRIC_TYPES.get(name, "auto")
+
+
+def write_tables(plan: SweepPlan, rows: Sequence[Mapping[str, Any]], out: Path) -> list[Path]:
+    """``missions.csv`` and ``missions.parquet`` (written atomically)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    columns = list(rows[0].keys()) if rows else ["point", *(a.key for a in plan.axes), "seed"]
+    csv_path, pq_path = out / "missions.csv", out / "missions.parquet"
+    tmp = csv_path.with_name(f".{csv_path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, csv_path)
+    types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
+    arrays = {}
+    for c in columns:
+        kind = _column_type(c, plan)
+        values = [r.get(c) for r in rows]
+        arrays[c] = pa.array(values, type=types[kind]) if kind in types else pa.array(values)
+    tmp = pq_path.with_name(f".{pq_path.name}.{os.getpid()}.tmp")
+    pq.write_table(pa.table(arrays), tmp)
+    os.replace(tmp, pq_path)
+    return [csv_path, pq_path]
+
+
+def _pooled(plan: SweepPlan, rows: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> dict[tuple, dict[str, Any]]:
+    """Success rate, its interval and median time to dock per value of ``keys``, pooled over other axes."""
+    groups: dict[tuple, list[Mapping[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+    out = {}
+    for combo, group in groups.items():
+        k = sum(1 for r in group if r["docked"])
+        ttd = [r["time_to_dock"] for r in group if r.get("time_to_dock") is not None]
+        out[combo] = {
+            "n": len(group), "success": k / len(group), "ci": wilson_interval(k, len(group)),
+            "ttd": float(np.median(ttd)) if ttd else None,
+        }
+    return out
+
+
+def make_figures(plan: SweepPlan, rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Plotly figures ``{"success_rate": fig, "time_to_dock": fig}``: heatmaps over the first
+    two axes (pooled over the rest), or line plots when only one axis is varied."""
+    import plotly.graph_objects as go
+
+    axes = plan.axes[:2]
+    rest = [a.key for a in plan.axes[2:]]
+    pooled_note = f", pooled over {', '.join(rest)}" if rest else ""
+    stats = _pooled(plan, rows, [a.key for a in axes])
+    per_cell = plan.n_seeds * math.prod(len(a.values) for a in plan.axes[2:])
+    figs: dict[str, Any] = {}
+    if len(axes) == 1:
+        (ax,) = axes
+        xs = list(ax.values)
+        succ = [stats[(x,)]["success"] for x in xs]
+        lo = [stats[(x,)]["ci"][0] for x in xs]
+        hi = [stats[(x,)]["ci"][1] for x in xs]
+        fig = go.Figure(go.Scatter(
+            x=xs, y=succ, mode="lines+markers", name="success rate",
+            error_y=dict(type="data", symmetric=False, array=[h - s for h, s in zip(hi, succ)],
+                         arrayminus=[s - l for s, l in zip(succ, lo)]),
+        ))
+        fig.update_layout(title=f"Success rate (95 % Wilson interval, {per_cell} missions per point{pooled_note})",
+                          xaxis_title=ax.key, yaxis_title="success rate", yaxis_range=[0, 1.05])
+        figs["success_rate"] = fig
+        ttd = [stats[(x,)]["ttd"] for x in xs]
+        fig = go.Figure(go.Scatter(x=xs, y=ttd, mode="lines+markers", name="median time to dock"))
+        fig.update_layout(title=f"Median time to dock (docked missions{pooled_note})",
+                          xaxis_title=ax.key, yaxis_title="time to dock, s")
+        figs["time_to_dock"] = fig
+        return figs
+    ax, ay = axes
+    xs, ys = [f"{v:g}" for v in ax.values], [f"{v:g}" for v in ay.values]
+    for name, title, fmt, cbar in (
+        ("success_rate", f"Success rate ({per_cell} missions per cell{pooled_note})", ".2f", "success rate"),
+        ("time_to_dock", f"Median time to dock, s (docked missions{pooled_note})", ".2f", "s"),
+    ):
+        key = "success" if name == "success_rate" else "ttd"
+        z = [[stats[(vx, vy)][key] if stats[(vx, vy)][key] is not None else float("nan")
+              for vx in ax.values] for vy in ay.values]
+        heat = go.Heatmap(x=xs, y=ys, z=z, colorbar=dict(title=cbar), texttemplate=f"%{{z:{fmt}}}",
+                          colorscale="Viridis", reversescale=(name == "time_to_dock"),
+                          **({"zmin": 0.0, "zmax": 1.0} if name == "success_rate" else {}))
+        fig = go.Figure(heat)
+        fig.update_layout(title=title, xaxis_title=ax.key, yaxis_title=ay.key)
+        fig.update_xaxes(type="category")
+        fig.update_yaxes(type="category")
+        figs[name] = fig
+    return figs
+
+
+def write_plots(
+    plan: SweepPlan, rows: Sequence[Mapping[str, Any]], out: Path, *, png: bool = True, stream: TextIO | None = None
+) -> list[Path]:
+    """The figures as self-contained HTML (plotly.js inlined), and PNG via kaleido.
+
+    PNG export needs Chromium (kaleido 1.x drives it); if it fails, one line on
+    ``stream`` says how to get it and the HTML files are still written.
+    """
+    figs = make_figures(plan, rows)
+    written = []
+    for name, fig in figs.items():
+        path = out / f"{name}.html"
+        fig.write_html(path, include_plotlyjs=True, full_html=True)
+        written.append(path)
+    if png:
+        import plotly.io as pio
+
+        pngs = [out / f"{name}.png" for name in figs]
+        try:
+            pio.write_images(list(figs.values()), pngs)
+            written.extend(pngs)
+        except Exception as exc:  # no Chromium, kaleido missing, browser crash ...
+            reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:120]
+            if stream is not None:
+                print(f"sweep: PNG export skipped ({reason}); kaleido needs Chromium: "
+                      f"'apt-get install chromium' (or 'plotly_get_chrome'), then re-run to add the PNGs",
+                      file=stream)
+    return written
+
+
+# --- the command -----------------------------------------------------------------------------
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        out: The output directory.
+        rows: The tidy table (one dict per mission).
+        summary: Per grid point summaries (as in ``summary.json``).
+        flown: Missions flown by this run (the rest were on disk already).
+        resumed: Whether ``out`` held an earlier run of the sweep.
+        files: Output files written.
+    """
+
+    out: Path
+    rows: list[dict[str, Any]]
+    summary: list[dict[str, Any]]
+    flown: int
+    resumed: bool
+    files: list[Path] = field(default_factory=list)
+
+
+def run_sweep(
+    preset: str | Path,
+    *,
+    vary: Sequence[str],
+    seeds: int,
+    out: str | Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    overrides: Sequence[str] = (),
+    batch_size: int | None = None,
+    png: bool = True,
+    stream: TextIO | None = sys.stderr,
+    show_progress: bool = True,
+) -> SweepResult:
+    """Run (or resume) a sweep and write its outputs.
+
+    Every input is checked, and the scheduler probed, before any work starts.
+
+    Args:
+        preset: A preset file or the name of a shipped preset.
+        vary: ``KEY=SPEC`` axes (see `parse_spec`).
+        seeds: Missions per grid point.
+        out: Output directory (created; an earlier run of the same sweep is resumed).
+        scheduler: Address of a Dask scheduler; None runs an embedded LocalCluster.
+        workers: LocalCluster worker processes (default: cores); not with ``scheduler``.
+        overrides: ``section.key=value`` applied to the preset first.
+        batch_size: Missions per work unit (default: `auto_batch_size`).
+        png: Also export the figures as PNG.
+        stream: Where progress and notes go (None: silent).
+        show_progress: Draw the progress bar.
+
+    Raises:
+        SweepError, ScenarioError: Bad input (before any work), a failed batch.
+        KeyboardInterrupt: Interrupted; every finished batch is on disk.
+    """
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise SweepError(f"--workers must be an integer ≥ 1, got {workers!r}")
+    if workers is not None and scheduler is not None:
+        raise SweepError("--workers sizes the embedded cluster; with --scheduler the cluster's own workers run the sweep")
+    if batch_size is not None and (isinstance(batch_size, bool) or batch_size < 1):
+        raise SweepError(f"--batch-size must be an integer ≥ 1, got {batch_size!r}")
+    plan = plan_sweep(preset, vary=vary, seeds=seeds, overrides=overrides)
+    out = Path(out)
+    resumed = check_out_dir(out, plan)
+    store = BatchStore(out)
+    done = store.load(plan, stream=stream) if resumed else {}
+    remaining = plan.n_missions - sum(1 for p in range(len(plan.points)) for s in plan.seeds if (p, int(s)) in done)
+
+    flown = 0
+    if remaining > 0 and scheduler is None:
+        # numba's freshly compiled particle-filter kernels round differently (last digits)
+        # from the same kernels loaded from its on-disk cache; compiling here first puts
+        # every kernel in the cache, so all local workers (now, and on a resume) load it
+        # and agree with each other and with `workbench run`
+        warm_worker(plan.scenarios[0].to_toml())
+    with _maybe_client(remaining > 0 or scheduler is not None, scheduler=scheduler, workers=workers) as client:
+        out.mkdir(parents=True, exist_ok=True)
+        manifest = plan.manifest() | {"preset": str(preset), "overrides": list(overrides)}
+        if not resumed:
+            _write_json_atomic(out / MANIFEST_NAME, manifest)
+        if remaining > 0:
+            assert client is not None
+            slots = workers or worker_slots(client)
+            size = batch_size or auto_batch_size(remaining, plan.n_seeds, slots)
+            jobs = plan_jobs(plan, done, batch_size=size)
+            if stream is not None:
+                on_disk = f"{plan.n_missions - remaining} on disk, " if resumed else ""
+                print(f"sweep: {len(plan.points)} grid points x {plan.n_seeds} seeds = {plan.n_missions} missions "
+                      f"({on_disk}{remaining} to fly in {len(jobs)} batches of ≤ {size}) on "
+                      f"{'the cluster at ' + scheduler if scheduler else f'{slots} local workers'}", file=stream)
+            progress = Progress(remaining, stream=stream if show_progress else None)
+            try:
+                flown = execute(client, plan, jobs, store, progress=progress)
+            except KeyboardInterrupt:
+                progress.close()
+                if stream is not None:
+                    n_done = plan.n_missions - remaining + progress.done
+                    print(f"sweep interrupted: {n_done} of {plan.n_missions} missions are on disk in "
+                          f"{store.dir}; run the same command again to finish", file=stream)
+                raise
+            finally:
+                progress.close()
+
+    done = store.load(plan, stream=stream)
+    rows = assemble(plan, done)
+    summary = summarise_points(plan, rows)
+    files = write_tables(plan, rows, out)
+    _write_json_atomic(out / "summary.json", {
+        "axes": [{"key": a.key, "values": list(a.values)} for a in plan.axes],
+        "seeds": {"count": plan.n_seeds, "first": int(plan.base.mission.seed)},
+        "points": summary,
+    })
+    files.append(out / "summary.json")
+    files.extend(write_plots(plan, rows, out, png=png, stream=stream))
+    return SweepResult(out=out, rows=rows, summary=summary, flown=flown, resumed=resumed, files=files)
+
+
+@contextmanager
+def _maybe_client(needed: bool, *, scheduler: str | None, workers: int | None) -> Iterator["Client | None"]:
+    if not needed:
+        yield None
+        return
+    with open_client(scheduler=scheduler, workers=workers) as client:
+        yield client
+
+
+def format_summary(result: SweepResult) -> str:
+    """A short per-grid-point table for the terminal."""
+    if not result.summary:
+        return ""
+    keys = list(result.summary[0]["values"])
+    head = [*keys, "success", "95% CI", "ttd med", "contact med"]
+    body = []
+    for s in result.summary:
+        lo, hi = s["success_rate_ci95"]
+
+        def f(v: Any) -> str:
+            return "-" if v is None else f"{v:.3f}"
+
+        body.append([*(f"{s['values'][k]:g}" for k in keys), f"{s['success_rate']:.2f}", f"[{lo:.2f}, {hi:.2f}]",
+                     f(s.get("time_to_dock_median")), f(s.get("contact_speed_median"))])
+    widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(head)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(r, widths)) for r in body]
+    return "\n".join(lines)
