@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -236,15 +237,21 @@ def test_plots_metrics_and_verdict_follow_each_run(fresh: Workbench) -> None:
         assert key in wb.gui_metrics.content
     snap = wb.plots["snap"].figure
     names = [tr.name for tr in snap.data]
-    assert any(n.startswith("greedy flown") for n in names) and any(n.startswith("naive flown") for n in names)
+    assert any(n.startswith("greedy, flown") for n in names) and any(n.startswith("naive, flown") for n in names)
     xy_before = wb.plots["xy"].figure.data[1].y
     metrics_before = wb.gui_metrics.content
     wb.set_control("w2", 3.0)
     assert wb.wait_idle(60)
     assert not np.array_equal(wb.plots["xy"].figure.data[1].y, xy_before)
     assert wb.gui_metrics.content != metrics_before
-    replans = [tr for tr in wb.plots["xy"].figure.data if tr.name == "re-plan"]
-    assert replans and len([x for x in replans[0].x if x is not None]) == 2 * len(wb.batch.path_times[0])
+    replans = [tr for tr in wb.plots["xy"].figure.data if tr.name == "re-plan (new path)"]
+    assert replans and len(replans[0].x) == len(wb.batch.path_times[0])
+    # built without plotly's validation for speed: the same figures as validated ones
+    from workbench.app.panel_plots import panel_figures
+
+    checked = panel_figures(wb.batch, validate=True)
+    for key, fig in panel_figures(wb.batch).items():
+        assert json.loads(fig.to_json()) == json.loads(checked[key].to_json()), key
 
 
 def test_preset_dropdown_lists_every_file_and_sets_every_control(fresh: Workbench) -> None:

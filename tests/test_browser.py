@@ -296,3 +296,57 @@ def test_metrics_tab_plots_and_paper_literal_path(page: Any, wb: Any) -> None:
     page.screenshot(path=str(ARTIFACTS / "11_paper_literal.png"))
     page.locator(f'[id="{lab.get_attribute("for")}"]').click()
     wait_until(lambda: not wb.gui_paper.value)
+
+
+def test_snapshot_button_downloads_the_export_zip(page: Any, wb: Any, tmp_path: Path) -> None:
+    import io
+    import json
+    import zipfile
+
+    from PIL import Image
+
+    from workbench.export import write_snapshot
+
+    assert wb.wait_idle(60)
+    wait_until(lambda: wb._others_of is wb.batch, timeout=60)  # the comparison runs of the plots
+    page.mouse.move(700, 880)
+    with page.expect_download(timeout=120000) as info:
+        page.get_by_role("button", name="Snapshot").click()
+        notification_with(page, "Building the snapshot").first.wait_for(timeout=10000)
+        page.screenshot(path=str(ARTIFACTS / "12_snapshot_working.png"))
+    download = info.value
+    assert download.suggested_filename == "snapshot.zip"
+    notification_with(page, "snapshot.zip").first.wait_for(timeout=10000)  # green: it was sent complete
+    page.screenshot(path=str(ARTIFACTS / "12_snapshot_done.png"))
+    data = Path(download.path()).read_bytes()
+    (ARTIFACTS / "12_snapshot.zip").write_bytes(data)
+    assert wb.last_snapshot_error is None, wb.last_snapshot_error
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        names = zf.namelist()
+        root = names[0].split("/")[0]
+        files = {n[len(root) + 1:]: zf.read(n) for n in names}
+    # what `workbench export` writes for the same mission (its own 3-D view aside)
+    expected = write_snapshot(wb.batch, tmp_path / "export", view_png=b"", others=wb.others)
+    assert expected.complete
+    written = {p.relative_to(tmp_path / "export").as_posix() for p in (tmp_path / "export").rglob("*") if p.is_file()}
+    assert set(files) == written
+    from workbench.figures import FIGURE_TITLES
+
+    for name in FIGURE_TITLES:
+        for ext in ("html", "png", "svg"):
+            assert f"{name}.{ext}" in files, f"{name}.{ext}"
+    for name in ("view.png", "scenario.toml", "metrics.json", "mission.viser", "index.html", "snapshot.json"):
+        assert name in files, name
+    for name, blob in files.items():
+        if name.endswith(".png"):
+            img = np.asarray(Image.open(io.BytesIO(blob)).convert("RGB"), dtype=np.int16)
+            assert img.shape[0] > 100 and img.shape[1] > 100, name
+            assert img.std() > 5 and len(np.unique(img.reshape(-1, 3), axis=0)) > 20, f"{name} looks blank"
+    view = np.asarray(Image.open(io.BytesIO(files["view.png"])))
+    assert view.shape[:2] == (720, 1280)
+    metrics = json.loads(files["metrics.json"])
+    assert metrics and json.loads(files["snapshot.json"])["notices"] == []
+    from workbench.scenario import Scenario
+
+    assert Scenario.from_toml(files["scenario.toml"].decode("utf-8")) == wb.batch.scenario
+    (ARTIFACTS / "12_snapshot_view.png").write_bytes(files["view.png"])

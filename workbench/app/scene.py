@@ -15,17 +15,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
-from workbench.app.panel_plots import path_positions, path_samples, run_series, segments, switch_points
+from workbench.figures.mission_plots import run_series
+from workbench.figures.paths import samples, segments, switch_points
+from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB, weight_colors
 from workbench.planning.reference import I_TF, I_TI, PATH_SIZE, S_P2, S_UHAT
 
 if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
 
-LEADER_RGB = (31, 111, 209)
-FOLLOWER_RGB = (232, 113, 10)
-PLAN_RGB = (22, 160, 70)
-CANDIDATE_RGB = (150, 155, 170)
-SWITCH_RGB = (200, 30, 160)
 REPLAN_RGB = (60, 60, 70)
 PAPER_RGB = (120, 50, 220)  # violet
 SAFETY_RGB = (80, 140, 230)
@@ -35,21 +32,6 @@ PLAN_SAMPLES = 40
 TRACK_POINTS = 90
 """Samples drawn per candidate path, per flown plan and per track: wide (screen-space)
 lines are the costliest thing to draw with software WebGL, so they are kept few."""
-
-_VIRIDIS = np.array(
-    [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64
-)
-
-
-def weight_colors(weights: np.ndarray) -> np.ndarray:
-    """Viridis colours (uint8, (N, 3)) of weights scaled to their maximum."""
-    w = np.asarray(weights, dtype=np.float64)
-    top = float(np.max(w)) if w.size else 0.0
-    x = w / top if top > 0 else np.zeros_like(w)
-    pos = np.clip(x, 0.0, 1.0) * (len(_VIRIDIS) - 1)
-    lo = np.minimum(pos.astype(int), len(_VIRIDIS) - 2)
-    frac = (pos - lo)[:, None]
-    return (_VIRIDIS[lo] * (1 - frac) + _VIRIDIS[lo + 1] * frac).astype(np.uint8)
 
 
 def _empty_segments() -> np.ndarray:
@@ -126,14 +108,14 @@ class SceneData:
             return None
         key = ("cand", k)
         if key not in self._memo:
-            self._memo[key] = segments(path_samples(self.candidate_paths[k], CANDIDATE_SAMPLES)).astype(np.float32)
+            self._memo[key] = segments(samples(self.candidate_paths[k], CANDIDATE_SAMPLES)).astype(np.float32)
         return self._memo[key]
 
     def plan(self, j: int) -> np.ndarray:
         """Flown plan ``j`` as line segments (float32)."""
         key = ("plan", j)
         if key not in self._memo:
-            self._memo[key] = segments(path_samples(self.plan_paths[j : j + 1], PLAN_SAMPLES)).astype(np.float32)
+            self._memo[key] = segments(samples(self.plan_paths[j : j + 1], PLAN_SAMPLES)).astype(np.float32)
         return self._memo[key]
 
     @property

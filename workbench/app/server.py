@@ -229,6 +229,9 @@ class Workbench:
         self.last_download: tuple[str, bytes] | None = None
         self.drawn_scenario: Scenario | None = None
         self.batch: MissionBatch | None = None  # the mission on screen
+        self.others: tuple[MissionBatch, ...] = ()  # its comparison runs (other strategies), once plotted
+        self._others_of: MissionBatch | None = None
+        self.last_snapshot_error: str | None = None
         self.stats = _Stats()
         self._drawn_cond = threading.Condition()
         self._playing = False
@@ -431,6 +434,12 @@ class Workbench:
         self.gui_save.on_click(self._guard(self._on_save))
         self.gui_upload.on_upload(self._guard(self._on_upload))
 
+        with gui.add_folder("Export"):
+            self.gui_snapshot = gui.add_button(
+                "Snapshot", icon=viser.Icon.CAMERA,
+                hint="Download a zip: your 3-D view, every figure (HTML/PNG/SVG), scenario, metrics, recording")
+        self.gui_snapshot.on_click(self._guard(self._on_snapshot))
+
         panel = gui.add_panel()
         with panel.add_tab("Plots", viser.Icon.CHART_LINE):
             import plotly.graph_objects as go
@@ -515,6 +524,83 @@ class Workbench:
             event.client.send_file_download(name, content, save_immediately=True)
         else:
             self.server.send_file_download(name, content, save_immediately=True)
+
+    def _on_snapshot(self, event: viser.GuiEvent) -> None:
+        threading.Thread(target=self.snapshot, args=(event.client,), name="workbench-snapshot",
+                         daemon=True).start()
+
+    def snapshot(self, client: viser.ClientHandle | None) -> bytes | None:
+        """Build the snapshot zip of the mission on screen and send it to ``client``.
+
+        Runs off the GUI thread (the Snapshot button starts it in its own thread).  The
+        3-D view is the client's own render; PNG/SVG failing (no Chromium) still sends
+        the zip with everything else, and a red notification says what is missing.
+
+        Returns:
+            The zip bytes (None when there was nothing to snapshot or it failed).
+        """
+        from workbench.export import snapshot_zip
+
+        batch = self.batch
+        if batch is None:
+            self._notify_one(client, "Snapshot", "No mission to snapshot yet.", color="yellow")
+            return None
+        others = self.others if self._others_of is batch else ()
+        note = self._notify_one(client, "Snapshot", "Building the snapshot (figures, images, recording)…",
+                                color="blue", loading=True, auto_close=None)
+        problems: list[str] = []
+        view_png = None
+        if client is not None:
+            try:
+                view_png = encode_png(client.get_render(height=720, width=1280, transport_format="png",
+                                                        timeout=20.0))
+            except Exception as exc:
+                problems.append(f"3-D view not captured ({type(exc).__name__}: {exc})")
+        try:
+            data = snapshot_zip(batch, view_png=view_png, others=others)
+        except Exception as exc:
+            log.warning("workbench snapshot failed: %s: %s", type(exc).__name__, exc)
+            self.last_snapshot_error = f"{type(exc).__name__}: {exc}"
+            self._close_note(note)
+            self._notify_one(client, "Snapshot failed", self.last_snapshot_error)
+            return None
+        problems += _zip_notices(data)
+        self.last_download = ("snapshot.zip", data)
+        self.last_snapshot_error = "; ".join(problems) or None
+        self._close_note(note)
+        if client is not None:
+            client.send_file_download("snapshot.zip", data, save_immediately=True)
+        else:
+            self.server.send_file_download("snapshot.zip", data, save_immediately=True)
+        if problems:
+            self._notify_one(client, "Snapshot incomplete", "; ".join(problems))
+        else:
+            self._notify_one(client, "Snapshot", f"snapshot.zip ({len(data) / 1e6:.1f} MB) sent.", color="green",
+                             auto_close=8.0)
+        return data
+
+    def _notify_one(self, client: viser.ClientHandle | None, title: str, body: str, *, color: str = "red",
+                    loading: bool = False, auto_close: float | None = 10.0) -> Any:
+        """A notification in one tab (every tab when ``client`` is None); returns its handle."""
+        self.notifications.append((title, body, color))
+        if client is None:
+            if color == "red":
+                self._notify(title, body, color=color)
+            return None
+        try:
+            return client.add_notification(title=title, body=body, color=color, loading=loading,
+                                           with_close_button=not loading, auto_close_seconds=auto_close)
+        except Exception as exc:
+            log.debug("workbench: notification not delivered: %s", exc)
+            return None
+
+    @staticmethod
+    def _close_note(note: Any) -> None:
+        if note is not None:
+            try:
+                note.remove()
+            except Exception as exc:
+                log.debug("workbench: notification not removed: %s", exc)
 
     def _on_upload(self, event: viser.GuiEvent) -> None:
         f = event.target.value
@@ -661,6 +747,7 @@ class Workbench:
                 log.warning("workbench comparison run (%s): %s: %s", strategy, type(exc).__name__, exc)
         if self._worker.has_pending():
             return
+        self.others, self._others_of = tuple(others), batch
         figures = panel_figures(batch, others)
         if self._worker.has_pending():
             return
@@ -721,6 +808,46 @@ def plan_problem(batch: "MissionBatch", *, run: int = 0) -> str | None:
                     f"maximum speed {sc.follower.max_speed:g} m/s")
         return msg
     return None
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """An RGB(A) image array (uint8 or floats in [0, 1]) as PNG bytes."""
+    a = np.asarray(image)
+    if a.dtype != np.uint8:
+        a = np.clip(np.round(a * 255.0 if a.max(initial=0) <= 1.0 else a), 0, 255).astype(np.uint8)
+    try:
+        from PIL import Image
+    except ImportError:  # a minimal PNG writer: one IDAT, filter 0 on every row
+        import struct
+        import zlib
+
+        if a.ndim == 2:
+            a = a[:, :, None]
+        h, w, c = a.shape
+        kind = {1: 0, 3: 2, 4: 6}[c]
+        raw = np.concatenate([np.zeros((h, 1), np.uint8), a.reshape(h, w * c)], axis=1).tobytes()
+
+        def chunk(tag: bytes, body: bytes) -> bytes:
+            return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
+
+        return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, kind, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+    buf = io.BytesIO()
+    Image.fromarray(a).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _zip_notices(data: bytes) -> list[str]:
+    """The notices (e.g. PNG/SVG skipped) a snapshot zip's ``snapshot.json`` lists."""
+    import json
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
+            name = next(n for n in zf.namelist() if n.endswith("/snapshot.json") or n == "snapshot.json")
+            return [str(x) for x in json.loads(zf.read(name)).get("notices", [])]
+    except Exception as exc:
+        return [f"snapshot.json unreadable ({type(exc).__name__})"]
 
 
 def _direction(v: Sequence[float]) -> np.ndarray:

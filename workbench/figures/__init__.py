@@ -13,8 +13,10 @@ also usable alone:
 
 from __future__ import annotations
 
+import contextlib
 from typing import TYPE_CHECKING, Sequence
 
+from workbench.figures import style as st
 from workbench.figures.mission_plots import figure_limits, figure_relative, figure_snap, figure_xy, run_series
 from workbench.figures.scene3d import figure_scene3d
 from workbench.figures.weights import corner_jump_study, figure_corner_jump, figure_weights
@@ -55,18 +57,44 @@ def mission_figures(batch: "MissionBatch", others: Sequence["MissionBatch"] = ()
     }
 
 
-def panel_figures(batch: "MissionBatch", others: Sequence["MissionBatch"] = ()) -> dict[str, "go.Figure"]:
-    """The UI panel's four figures, keyed ``xy``, ``snap``, ``relative``, ``limits``."""
-    return {
-        "xy": figure_xy(batch, others),
-        "snap": figure_snap(batch, others),
-        "relative": figure_relative(batch),
-        "limits": figure_limits(batch),
+PANEL_TITLES: dict[str, str] = {
+    "xy": "Position vs time (Fig 7)",
+    "snap": "Snap magnitude, greedy vs naive (Fig 8)",
+    "relative": "Relative distance and speed",
+    "limits": "Tilt and thrust vs limits",
+}
+"""The UI panel's figures (keys of `panel_figures`) and their short titles."""
+
+
+def panel_figures(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, validate: bool = False
+                  ) -> dict[str, "go.Figure"]:
+    """The UI panel's four figures, keyed as `PANEL_TITLES`: the snapshot's figures, laid out narrow.
+
+    Args:
+        batch: The mission.
+        others: The same scenario flown with other strategies (may be empty).
+        validate: Let plotly validate every property (10x slower; the UI rebuilds these
+            on every change, so it skips it; the tests validate).
+    """
+    build = {
+        "xy": lambda: figure_xy(batch, others),
+        "snap": lambda: figure_snap(batch, others),
+        "relative": lambda: figure_relative(batch),
+        "limits": lambda: figure_limits(batch),
     }
+    out = {}
+    with contextlib.ExitStack() as stack:
+        if not validate:
+            stack.enter_context(st.unvalidated())
+        for key, make in build.items():
+            with st.panel(PANEL_TITLES[key]):
+                out[key] = make()
+    return out
 
 
 __all__ = [
     "FIGURE_TITLES",
+    "PANEL_TITLES",
     "corner_jump_study",
     "figure_corner_jump",
     "figure_limits",

@@ -52,3 +52,11 @@ def end_points(paths: np.ndarray) -> np.ndarray:
     """Docking point of each path at its ``t_f``, m, (P, 3)."""
     p = np.asarray(paths, dtype=np.float64).reshape(-1, paths.shape[-1])
     return positions(p, p[:, I_TF, None])[:, 0]
+
+
+def segments(points: np.ndarray, dtype: type | None = None) -> np.ndarray:
+    """Polylines (P, S, 3) or (S, 3) → line segments (N, 2, 3) for viser's ``add_line_segments``."""
+    pts = np.asarray(points, dtype=dtype)
+    if pts.ndim == 2:
+        pts = pts[None]
+    return np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)

@@ -19,20 +19,15 @@ from typing import TYPE_CHECKING, Any, Iterator
 import numpy as np
 
 from workbench.figures.mission_plots import run_series
-from workbench.figures.paths import samples, switch_points
+from workbench.figures.paths import samples, segments, switch_points
+from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB, weight_colors
 
 if TYPE_CHECKING:
     import viser
 
     from workbench.mission.runner import MissionBatch
 
-LEADER_RGB = (31, 111, 209)
-FOLLOWER_RGB = (232, 113, 10)
-PLAN_RGB = (22, 160, 70)
-CANDIDATE_RGB = (150, 155, 170)
-SWITCH_RGB = (200, 30, 160)
 REPLAN_RGB = (30, 30, 30)
-_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
 
 
 def free_port() -> int:
@@ -40,16 +35,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def weight_colors(weights: np.ndarray) -> np.ndarray:
-    """Viridis colours (uint8, (N, 3)) of weights scaled to their maximum."""
-    w = np.asarray(weights, dtype=np.float64)
-    top = float(np.max(w)) if w.size else 0.0
-    x = np.clip(w / top if top > 0 else np.zeros_like(w), 0.0, 1.0) * (len(_VIRIDIS) - 1)
-    lo = np.minimum(x.astype(int), len(_VIRIDIS) - 2)
-    frac = (x - lo)[:, None]
-    return (_VIRIDIS[lo] * (1 - frac) + _VIRIDIS[lo + 1] * frac).astype(np.uint8)
 
 
 _quiet_lock = threading.Lock()
@@ -98,10 +83,7 @@ def quiet_server() -> Iterator["viser.ViserServer"]:
 
 def _segments(points: np.ndarray) -> np.ndarray:
     """Polylines (P, S, 3) → line segments (N, 2, 3), float32."""
-    p = np.asarray(points, dtype=np.float32)
-    if p.ndim == 2:
-        p = p[None]
-    return np.stack([p[:, :-1], p[:, 1:]], axis=2).reshape(-1, 2, 3)
+    return segments(points, np.float32)
 
 
 def _quat_z(angle: float) -> tuple[float, float, float, float]:

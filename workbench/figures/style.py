@@ -6,7 +6,10 @@ Figures are built as plain plotly dicts and wrapped in a ``go.Figure`` at the en
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Sequence
+import contextlib
+import functools
+import threading
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import numpy as np
 
@@ -26,6 +29,25 @@ PAPER = "#b000c8"
 STRATEGY = {"greedy": FOLLOWER, "naive": NAIVE, "no-replan": NO_REPLAN}
 SEQUENCE = ("#1f6fd1", "#e8710a", "#16a046", "#c81ea0", "#8e44ad", "#7f8c8d", "#d4a017", "#17becf")
 """Colours for sweeps (one per parameter value)."""
+
+LEADER_RGB = (31, 111, 209)
+FOLLOWER_RGB = (232, 113, 10)
+PLAN_RGB = (22, 160, 70)
+CANDIDATE_RGB = (150, 155, 170)
+SWITCH_RGB = (200, 30, 160)
+"""The same colours as 0-255 RGB tuples, for viser scenes (the UI and the recording)."""
+_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
+
+
+def weight_colors(weights: np.ndarray) -> np.ndarray:
+    """Viridis colours (uint8, (N, 3)) of weights scaled to their maximum."""
+    w = np.asarray(weights, dtype=np.float64)
+    top = float(np.max(w)) if w.size else 0.0
+    x = np.clip(w / top if top > 0 else np.zeros_like(w), 0.0, 1.0) * (len(_VIRIDIS) - 1)
+    lo = np.minimum(x.astype(int), len(_VIRIDIS) - 2)
+    frac = (x - lo)[:, None]
+    return (_VIRIDIS[lo] * (1 - frac) + _VIRIDIS[lo + 1] * frac).astype(np.uint8)
+
 
 FONT = "Arial, Helvetica, sans-serif"
 WIDTH = 960
@@ -155,8 +177,65 @@ def polylines(paths: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return flat[:, 0], flat[:, 1], flat[:, 2]
 
 
+_VALIDATE = threading.local()
+
+
+@contextlib.contextmanager
+def unvalidated() -> Iterator[None]:
+    """Build figures without plotly's property validation inside this block (this thread).
+
+    Validation is ~90 % of a figure's build time; the UI panel rebuilds its figures on
+    every change, from trace dicts this module writes (tests check they validate).
+    """
+    before = getattr(_VALIDATE, "off", False)
+    _VALIDATE.off = True
+    try:
+        yield
+    finally:
+        _VALIDATE.off = before
+
+
 def figure(data: list[dict[str, Any]], layout: dict[str, Any]) -> "go.Figure":
-    """Wrap trace and layout dicts in a ``go.Figure``."""
+    """Wrap trace and layout dicts in a ``go.Figure`` (see `unvalidated`; `compact` when `panel` is on)."""
     import plotly.graph_objects as go
 
-    return go.Figure(data=data, layout=layout)
+    panel = getattr(_VALIDATE, "panel", None)
+    if panel is not None:
+        layout = compact(layout, title=panel)
+    if not getattr(_VALIDATE, "off", False):
+        return go.Figure(data=data, layout=layout)
+    if isinstance(layout.get("template"), str):  # plotly.js knows no template names: resolve it
+        layout = {**layout, "template": _template(layout["template"])}
+    return go.Figure(data=data, layout=layout, _validate=False)
+
+
+@functools.lru_cache(maxsize=8)
+def _template(name: str) -> dict[str, Any]:
+    import plotly.io as pio
+
+    return pio.templates[name].to_plotly_json()
+
+
+@contextlib.contextmanager
+def panel(title: str) -> Iterator[None]:
+    """Figures built inside this block (this thread) get the narrow UI-panel layout and ``title``."""
+    before = getattr(_VALIDATE, "panel", None)
+    _VALIDATE.panel = title
+    try:
+        yield
+    finally:
+        _VALIDATE.panel = before
+
+
+def compact(layout: dict[str, Any], *, title: str | None = None) -> dict[str, Any]:
+    """``layout`` resized for the UI's side panel (~360 px wide, width follows the panel)."""
+    out = dict(layout)
+    out.pop("width", None)
+    rows = sum(1 for k in out if k.startswith("yaxis"))
+    out["height"] = 340 if rows > 1 else 300
+    out["margin"] = {"l": 50, "r": 12, "t": 56, "b": 38}
+    out["title"] = {**out["title"], "font": {"size": 13}, "x": 0.02, "y": 0.98,
+                    **({"text": title} if title is not None else {})}
+    out["legend"] = {**out["legend"], "font": {"size": 10}}
+    out["font"] = {**out["font"], "size": 10}
+    return out
