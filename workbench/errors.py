@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 
 class WorkbenchError(Exception):
     """Base class of every error the workbench raises on purpose."""
@@ -48,4 +50,39 @@ def require_finite(name: str, value: float) -> float:
         raise ParameterError(name, value, "a finite number") from None
     if v != v or v in (float("inf"), float("-inf")):
         raise ParameterError(name, value, "a finite number")
+    return v
+
+
+def require_nonneg_finite(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise `ParameterError` unless finite and >= 0."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, "a finite number >= 0") from None
+    if not (v >= 0.0) or v == float("inf"):  # NaN fails the first test
+        raise ParameterError(name, value, "a finite number >= 0")
+    return v
+
+
+def require_int(name: str, value: Any, lo: int, hi: int) -> int:
+    """Return ``value`` as an int, or raise `ParameterError` unless an integer in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterError(name, value, f"an integer in [{lo}, {hi}]")
+    v = int(value)
+    if not lo <= v <= hi:
+        raise ParameterError(name, value, f"an integer in [{lo}, {hi}]")
+    return v
+
+
+def require_in(name: str, value: Any, lo: float, hi: float, *, lo_open: bool, hi_open: bool) -> float:
+    """Return ``value`` as a float, or raise `ParameterError` unless inside the interval."""
+    text = f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, text) from None
+    ok_lo = v > lo if lo_open else v >= lo
+    ok_hi = v < hi if hi_open else v <= hi
+    if not (ok_lo and ok_hi):  # NaN fails both
+        raise ParameterError(name, value, text)
     return v

@@ -34,7 +34,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from workbench import GRAVITY
-from workbench.errors import ParameterError
+from workbench.errors import ParameterError, require_finite
 
 P_MASS = 0
 P_JX = 1
@@ -56,16 +56,6 @@ N_PARAMS = 16
 
 DEFAULT_BIAS_TAU = 0.5
 """Default disturbance-observer time constant, s (see `VehicleParams.bias_tau`)."""
-
-
-def _finite(name: str, value: object) -> float:
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "a finite number") from None
-    if not math.isfinite(v):
-        raise ParameterError(name, value, "a finite number")
-    return v
 
 
 @dataclass(frozen=True)
@@ -118,21 +108,21 @@ class VehicleParams:
         positive = ("mass", "max_speed", "att_kp", "att_filter_n", "yaw_rate_kp")
         nonneg = ("drag_coefficient", "att_ki", "att_kd", "motor_tau", "bias_tau")
         for name in positive:
-            v = _finite(name, getattr(self, name))
+            v = require_finite(name, getattr(self, name))
             if not v > 0.0:
                 raise ParameterError(name, getattr(self, name), "a finite number > 0")
             object.__setattr__(self, name, v)
         for name in nonneg:
-            v = _finite(name, getattr(self, name))
+            v = require_finite(name, getattr(self, name))
             if not v >= 0.0:
                 raise ParameterError(name, getattr(self, name), "a finite number >= 0")
             object.__setattr__(self, name, v)
-        ttw = _finite("thrust_to_weight", self.thrust_to_weight)
+        ttw = require_finite("thrust_to_weight", self.thrust_to_weight)
         if not ttw > 1.0:
             # below 1 the vehicle cannot hover, so nothing downstream makes sense
             raise ParameterError("thrust_to_weight", self.thrust_to_weight, "a finite number > 1")
         object.__setattr__(self, "thrust_to_weight", ttw)
-        tilt = _finite("max_tilt", self.max_tilt)
+        tilt = require_finite("max_tilt", self.max_tilt)
         if not 0.0 < tilt < 0.5 * math.pi:
             raise ParameterError("max_tilt", self.max_tilt, "in (0, pi/2) rad")
         object.__setattr__(self, "max_tilt", tilt)
@@ -144,7 +134,7 @@ class VehicleParams:
             raise ParameterError("inertia", self.inertia, "three finite numbers > 0")
         checked = []
         for i, j in enumerate(inertia):
-            v = _finite(f"inertia[{i}]", j)
+            v = require_finite(f"inertia[{i}]", j)
             if not v > 0.0:
                 raise ParameterError(f"inertia[{i}]", j, "a finite number > 0")
             checked.append(v)

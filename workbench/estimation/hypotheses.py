@@ -43,8 +43,7 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
-from workbench.errors import ParameterError
-from workbench.estimation.observations import _require_in, _require_int, _require_nonneg_finite
+from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite
 
 __all__ = ["ParticleEstimator", "HypothesisParams", "Hypotheses", "hypothesis_set", "select_hypotheses"]
 
@@ -91,11 +90,11 @@ class HypothesisParams:
     horizon: float = 2.0
 
     def __post_init__(self) -> None:
-        _require_in("share", self.share, 0.0, 1.0, lo_open=True, hi_open=False)
-        _require_int("n_l_max", self.n_l_max, 1, 100_000)
+        require_in("share", self.share, 0.0, 1.0, lo_open=True, hi_open=False)
+        require_int("n_l_max", self.n_l_max, 1, 100_000)
         if self.resolution is not None:
-            _require_nonneg_finite("resolution", self.resolution)
-        _require_nonneg_finite("horizon", self.horizon)
+            require_nonneg_finite("resolution", self.resolution)
+        require_nonneg_finite("horizon", self.horizon)
 
 
 @dataclass(frozen=True, eq=False)

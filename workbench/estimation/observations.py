@@ -18,7 +18,7 @@ from typing import Any, Iterable
 import numpy as np
 from numba import njit
 
-from workbench.errors import ParameterError, require_positive_finite
+from workbench.errors import ParameterError, require_nonneg_finite, require_positive_finite
 from workbench.rng import STREAM_SENSOR, normal, stream_seed
 
 __all__ = [
@@ -28,42 +28,6 @@ __all__ = [
     "observe",
     "rng_states",
 ]
-
-
-# --- validation helpers shared by the estimation package -----------------------------
-def _require_nonneg_finite(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise `ParameterError` unless finite and >= 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, "a finite number >= 0") from None
-    if not (v >= 0.0) or v == float("inf"):  # NaN fails the first test
-        raise ParameterError(name, value, "a finite number >= 0")
-    return v
-
-
-def _require_int(name: str, value: Any, lo: int, hi: int) -> int:
-    """Return ``value`` as an int, or raise `ParameterError` unless an integer in [lo, hi]."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ParameterError(name, value, f"an integer in [{lo}, {hi}]")
-    v = int(value)
-    if not lo <= v <= hi:
-        raise ParameterError(name, value, f"an integer in [{lo}, {hi}]")
-    return v
-
-
-def _require_in(name: str, value: Any, lo: float, hi: float, *, lo_open: bool, hi_open: bool) -> float:
-    """Return ``value`` as a float, or raise `ParameterError` unless inside the interval."""
-    text = f"a number in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, text) from None
-    ok_lo = v > lo if lo_open else v >= lo
-    ok_hi = v < hi if hi_open else v <= hi
-    if not (ok_lo and ok_hi):  # NaN fails both
-        raise ParameterError(name, value, text)
-    return v
 
 
 def _as_rng(rng: Any, n_runs: int | None = None) -> np.ndarray:
@@ -92,8 +56,8 @@ class SensorParams:
     rate: float = 10.0
 
     def __post_init__(self) -> None:
-        _require_nonneg_finite("sigma_pos", self.sigma_pos)
-        _require_nonneg_finite("sigma_vel", self.sigma_vel)
+        require_nonneg_finite("sigma_pos", self.sigma_pos)
+        require_nonneg_finite("sigma_vel", self.sigma_vel)
         require_positive_finite("rate", self.rate)
 
     @property
@@ -190,8 +154,8 @@ def observe(
     Returns:
         ``(R, K, 6)``: observed position (m) then velocity (m/s).
     """
-    sp = _require_nonneg_finite("sigma_pos", sigma_pos)
-    sv = _require_nonneg_finite("sigma_vel", sigma_vel)
+    sp = require_nonneg_finite("sigma_pos", sigma_pos)
+    sv = require_nonneg_finite("sigma_vel", sigma_vel)
     pos = np.ascontiguousarray(true_pos, dtype=np.float64)
     vel = np.ascontiguousarray(true_vel, dtype=np.float64)
     if pos.ndim != 3 or pos.shape[2] != 3 or vel.shape != pos.shape:

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from workbench.errors import ParameterError, require_positive_finite
-from workbench.estimation.observations import _as_rng, _require_in, _require_int, _require_nonneg_finite
+from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite, require_positive_finite
+from workbench.estimation.observations import _as_rng
 from workbench.rng import uniform
 
 __all__ = ["PaperModel", "PaperModelParams"]
@@ -77,14 +77,14 @@ class PaperModelParams:
     error_decay: float = 0.5
 
     def __post_init__(self) -> None:
-        _require_int("n_particles", self.n_particles, 1, 10_000_000)
-        _require_nonneg_finite("sigma_pos", self.sigma_pos)
-        _require_nonneg_finite("sigma_vel", self.sigma_vel)
+        require_int("n_particles", self.n_particles, 1, 10_000_000)
+        require_nonneg_finite("sigma_pos", self.sigma_pos)
+        require_nonneg_finite("sigma_vel", self.sigma_vel)
         require_positive_finite("box_scale", self.box_scale)
         require_positive_finite("weight_scale", self.weight_scale)
-        _require_in("keep_fraction", self.keep_fraction, 0.0, 1.0, lo_open=True, hi_open=False)
-        _require_int("min_particles", self.min_particles, 1, self.n_particles)
-        _require_nonneg_finite("error_decay", self.error_decay)
+        require_in("keep_fraction", self.keep_fraction, 0.0, 1.0, lo_open=True, hi_open=False)
+        require_int("min_particles", self.min_particles, 1, self.n_particles)
+        require_nonneg_finite("error_decay", self.error_decay)
 
 
 @njit(cache=True)
@@ -261,7 +261,7 @@ class PaperModel:
         """
         if not self.initialised:
             raise ParameterError("paper model", "not initialised", "initialise(true_state) called before update")
-        dt = _require_nonneg_finite("dt", dt)
+        dt = require_nonneg_finite("dt", dt)
         self._truth = self._check_truth(true_state).copy()
         prm = self.params
         _paper_shrink_kernel(self._e, self._lw, self._count, self.rng, prm.keep_fraction, prm.min_particles)

@@ -71,13 +71,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from workbench.errors import ParameterError, require_positive_finite
-from workbench.estimation.observations import (
-    _as_rng,
-    _require_in,
-    _require_int,
-    _require_nonneg_finite,
-)
+from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite, require_positive_finite
+from workbench.estimation.observations import _as_rng
 from workbench.rng import _GOLDEN, _MIX1, _MIX2, _S27, _S30, _S31, uniform
 
 __all__ = ["FilterParams", "ParticleFilter", "SIGMA_FLOOR", "STATE_DIM"]
@@ -137,18 +132,18 @@ class FilterParams:
     jitter_bandwidth: float | None = 0.7
 
     def __post_init__(self) -> None:
-        _require_int("n_particles", self.n_particles, 2, 10_000_000)
-        _require_nonneg_finite("sigma_pos", self.sigma_pos)
-        _require_nonneg_finite("sigma_vel", self.sigma_vel)
+        require_int("n_particles", self.n_particles, 2, 10_000_000)
+        require_nonneg_finite("sigma_pos", self.sigma_pos)
+        require_nonneg_finite("sigma_vel", self.sigma_vel)
         require_positive_finite("prior_scale", self.prior_scale)
-        _require_nonneg_finite("prior_pos_std_min", self.prior_pos_std_min)
-        _require_nonneg_finite("prior_vel_std_min", self.prior_vel_std_min)
-        _require_nonneg_finite("process_noise_pos", self.process_noise_pos)
-        _require_nonneg_finite("process_noise_vel", self.process_noise_vel)
-        _require_in("ess_threshold", self.ess_threshold, 0.0, 1.0, lo_open=True, hi_open=False)
-        _require_in("collapse_threshold", self.collapse_threshold, 0.0, self.ess_threshold, lo_open=True, hi_open=False)
+        require_nonneg_finite("prior_pos_std_min", self.prior_pos_std_min)
+        require_nonneg_finite("prior_vel_std_min", self.prior_vel_std_min)
+        require_nonneg_finite("process_noise_pos", self.process_noise_pos)
+        require_nonneg_finite("process_noise_vel", self.process_noise_vel)
+        require_in("ess_threshold", self.ess_threshold, 0.0, 1.0, lo_open=True, hi_open=False)
+        require_in("collapse_threshold", self.collapse_threshold, 0.0, self.ess_threshold, lo_open=True, hi_open=False)
         if self.jitter_bandwidth is not None:
-            _require_in("jitter_bandwidth", self.jitter_bandwidth, 0.0, 1.0, lo_open=False, hi_open=True)
+            require_in("jitter_bandwidth", self.jitter_bandwidth, 0.0, 1.0, lo_open=False, hi_open=True)
         if self.prior_pos_std() <= 0.0:
             raise ParameterError("prior_pos_std_min", self.prior_pos_std_min, "> 0 when sigma_pos is 0")
         if self.prior_vel_std() <= 0.0:
