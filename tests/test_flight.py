@@ -23,7 +23,7 @@ from workbench.mission.flight import (
     straight_line_path,
 )
 from workbench.planning import plan_interception
-from workbench.planning.reference import PATH_SIZE, reference_at
+from workbench.planning.reference import PATH_SIZE, pack_order1, reference_at
 
 NO_DRAG = VehicleParams(drag_coefficient=0.0)
 BLIND = VehicleParams(bias_tau=0.0)
@@ -48,28 +48,18 @@ def two_phase_path(
     f0, d0, v = (np.asarray(a, dtype=float) for a in (f0, d0, v))
     e0 = f0 - d0
     row = np.zeros(PATH_SIZE)
-    row[0] = t0
-    row[3:6] = d0
-    row[6:9] = v
     dist = np.linalg.norm(e0)
+    zero = np.zeros(3)
     if dist <= r_s:  # inside the safety radius: phase 2 only
         t2 = dist / math.sqrt(w2)
-        row[1], row[2] = 0.0, t2
-        row[17:20] = e0
-        row[20:23] = -e0 / t2
+        pack_order1(row, t0, 0.0, t2, d0, v, e0, zero, 0.0, 1.0, e0, -e0 / t2)
         return row, t2
     s = r_s * e0 / dist  # safety point on the follower's side of the docking point
     u0 = e0 - s
     nu = np.linalg.norm(u0)
     t_i = math.asinh(nu * math.sqrt(q / w1)) / math.sqrt(q)
     t2 = r_s / math.sqrt(w2)
-    row[1], row[2] = t_i, t_i + t2
-    row[9:12] = s
-    row[12:15] = u0 / nu
-    row[15] = math.sqrt(w1 / q)
-    row[16] = math.sqrt(q)
-    row[17:20] = s
-    row[20:23] = -s / t2
+    pack_order1(row, t0, t_i, t_i + t2, d0, v, s, u0 / nu, math.sqrt(w1 / q), math.sqrt(q), s, -s / t2)
     return row, t_i + t2
 
 

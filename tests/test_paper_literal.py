@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from workbench.planning import plan_interception
+from workbench.planning.reference import S_PHASE1_OFFSET
 from workbench.planning.paper_literal import (
     functional_value,
     interception_relative,
@@ -83,7 +84,7 @@ def test_corrected_cost_is_lower_than_paper_literal(sep: float) -> None:
     np.testing.assert_allclose(x[2], leader[0] + v[0] * lit.t_f[0], atol=1e-9)
     j_lit = functional_value(paper_literal_relative(lit, 0), t_i=lit.t_i[0], t_f=lit.t_f[0], s=lit.s[0], w1=w1, w2=w2)
     j_ours = functional_value(
-        interception_relative(ours, 0), t_i=ours.t_i[0], t_f=ours.t_f[0], s=ours.packed[0, 9:12], w1=w1, w2=w2
+        interception_relative(ours, 0), t_i=ours.t_i[0], t_f=ours.t_f[0], s=ours.packed[0, S_PHASE1_OFFSET], w1=w1, w2=w2
     )
     np.testing.assert_allclose(j_ours, ours.cost[0], rtol=1e-9)
     assert j_ours < j_lit

@@ -29,6 +29,7 @@ from workbench.planning import (
     reference_at,
 )
 from workbench.planning.paper_literal import functional_value, interception_relative
+from workbench.planning.reference import S_PHASE1_OFFSET
 
 
 def random_cases(n: int, seed: int) -> list[dict]:
@@ -134,7 +135,7 @@ def test_derivatives_match_finite_differences(c: dict) -> None:
 def test_cost_and_snap_norms_by_quadrature(c: dict) -> None:
     plan = plan_case(c)
     ti, tf = float(plan.t_i[0]), float(plan.t_f[0])
-    s = plan.packed[0, 9:12]
+    s = plan.packed[0, S_PHASE1_OFFSET]
     j = functional_value(
         interception_relative(plan, 0), t_i=ti, t_f=tf, s=s, w1=c["w1"], w2=c["w2"], q=c["q"], nodes=200
     )

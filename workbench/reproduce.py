@@ -319,6 +319,7 @@ def experiment_fig3() -> tuple[list[Row], dict[str, Any], list[dict[str, float]]
 def experiment_literal() -> tuple[list[Row], dict[str, Any]]:
     """The corrected optimum's J* against the paper-literal path's J, on the paper's functional."""
     from workbench.planning import plan_interception
+    from workbench.planning.reference import S_PHASE1_OFFSET
     from workbench.planning.paper_literal import (
         functional_value,
         interception_relative,
@@ -334,7 +335,7 @@ def experiment_literal() -> tuple[list[Row], dict[str, Any]]:
     for d in LITERAL_SEPARATIONS:
         follower = leader[0] + d * bearing
         plan = plan_interception(follower, leader, vel, w1=w1, w2=w2, r_s=r_s, q=1.0)
-        s_vec = plan.packed[0, 9:12]
+        s_vec = plan.packed[0, S_PHASE1_OFFSET]  # order 1: phase 1 is s + modes
         j_star = float(plan.cost[0])
         j_check = functional_value(interception_relative(plan, 0), t_i=float(plan.t_i[0]), t_f=float(plan.t_f[0]),
                                    s=s_vec, w1=w1, w2=w2, q=1.0)

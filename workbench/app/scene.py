@@ -16,9 +16,9 @@ import numpy as np
 import viser
 
 from workbench.figures.mission_plots import run_series
-from workbench.figures.paths import samples, segments, switch_points
+from workbench.figures.paths import positions, samples, segments, switch_points
 from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB, weight_colors
-from workbench.planning.reference import I_TF, I_TI, PATH_SIZE, S_P2, S_UHAT
+from workbench.planning.reference import I_TI, PATH_SIZE, S_D0
 
 if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
@@ -205,8 +205,9 @@ def started_inside(batch: "MissionBatch", *, run: int = 0) -> float | None:
     if sel < 0:
         return None
     row = rec.paths[run, sel]
-    if row[I_TI] == 0.0 and not np.any(row[S_UHAT]) and row[I_TF] > 0.0:
-        return float(np.linalg.norm(row[S_P2]))
+    if row[I_TI] == 0.0:
+        # no phase 1: the plan starts at its phase 2, from the follower's offset e0
+        return float(np.linalg.norm(positions(row[None], np.zeros(1))[0, 0] - row[S_D0]))
     return None
 
 

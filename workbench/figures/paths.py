@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.planning.reference import I_C, I_SQRTQ, I_TF, I_TI, S_D0, S_P2, S_S, S_UHAT, S_V, S_V2
+from workbench.planning.reference import I_TF, I_TI, evaluate_paths
 
 
 def positions(paths: np.ndarray, t_rel: np.ndarray) -> np.ndarray:
@@ -18,27 +18,24 @@ def positions(paths: np.ndarray, t_rel: np.ndarray) -> np.ndarray:
         (P, S, 3); after ``t_f`` the path rides with the docking point.
     """
     p = np.asarray(paths, dtype=np.float64).reshape(-1, paths.shape[-1])
-    t = np.broadcast_to(np.maximum(np.asarray(t_rel, dtype=np.float64), 0.0), (p.shape[0], np.shape(t_rel)[-1]))
-    t = t[:, :, None]
-    t_i = p[:, None, I_TI, None]
-    t_f = p[:, None, I_TF, None]
-    dock = p[:, None, S_D0] + p[:, None, S_V] * t
-    with np.errstate(over="ignore", invalid="ignore"):
-        e1 = p[:, None, S_S] + p[:, None, S_UHAT] * p[:, None, I_C, None] * np.sinh(
-            p[:, None, I_SQRTQ, None] * (t_i - t))
-    e2 = p[:, None, S_P2] + p[:, None, S_V2] * (t - t_i)
-    return dock + np.where(t < t_i, e1, np.where(t < t_f, e2, 0.0))
+    t = np.maximum(np.asarray(t_rel, dtype=np.float64), 0.0)
+    return evaluate_paths(p, t, relative=True)[0][:, :, 0]
 
 
 def samples(paths: np.ndarray, n: int = 40) -> np.ndarray:
     """Points from each path's start to docking, m, (P, n, 3).
 
-    Phase 1 gets ``n - 1`` points uniform in time; phase 2 is a straight world-frame
-    line (docking point and offset both move linearly), so its end point completes it.
+    Half the points fall uniformly in time on phase 1 and half on phase 2 (all on
+    phase 2 when a path has no phase 1), so a short, curved phase is drawn as finely
+    as a long one.
     """
     p = np.asarray(paths, dtype=np.float64).reshape(-1, paths.shape[-1])
-    u = np.linspace(0.0, 1.0, n - 1)[None, :]
-    t = np.concatenate([u * p[:, I_TI, None], p[:, I_TF, None]], axis=1)
+    t_i, t_f = p[:, I_TI, None], p[:, I_TF, None]
+    n1 = n // 2
+    u1 = np.linspace(0.0, 1.0, n1, endpoint=False)[None, :]
+    u2 = np.linspace(0.0, 1.0, n - n1)[None, :]
+    t = np.where(t_i > 0.0, np.concatenate([u1 * t_i, t_i + u2 * (t_f - t_i)], axis=1),
+                 np.linspace(0.0, 1.0, n)[None, :] * t_f)
     return positions(p, t)
 
 

@@ -60,7 +60,7 @@ from workbench.dynamics.rigid_body import (
 )
 from workbench.dynamics.vehicle import N_PARAMS, VehicleParams
 from workbench.errors import ParameterError, require_positive_finite
-from workbench.planning.reference import PATH_SIZE, reference_at
+from workbench.planning.reference import LINE_T_FINAL, PATH_SIZE, reference_at, straight_line_path
 
 FOLLOWER = 0
 LEADER = 1
@@ -79,9 +79,6 @@ PARALLEL_MIN_RUNS = 16
 
 DEFAULT_LEADER = VehicleParams(drag_compensation=True, bias_tau=0.0)
 """The leader feeds its own drag forward to hold its line; it needs no disturbance observer."""
-
-LINE_T_FINAL = 1e300
-"""``t_f`` of a straight-line path: effectively never ends, and finite for numba."""
 
 # Log columns (one row per control step), see `FlightLog` for meanings and units.
 L_TIME = 0
@@ -102,29 +99,6 @@ L_PHASE = 38
 L_TILT_CMD = 39
 L_BIAS = 40
 N_LOG = 43
-
-
-def straight_line_path(position: np.ndarray, velocity: np.ndarray, *, t0: float = 0.0) -> np.ndarray:
-    """Packed path(s) ``x(t) = position + velocity (t − t0)`` that never end.
-
-    Args:
-        position: Start position, m, shape (3,) or (R, 3).
-        velocity: Constant velocity, m/s, same leading shape.
-        t0: Absolute time of ``position``, s.
-
-    Returns:
-        Packed rows, shape (PATH_SIZE,) or (R, PATH_SIZE).
-    """
-    p = np.asarray(position, dtype=np.float64)
-    v = np.asarray(velocity, dtype=np.float64)
-    p, v = np.broadcast_arrays(p, v)
-    out = np.zeros(p.shape[:-1] + (PATH_SIZE,))
-    out[..., 0] = t0
-    out[..., 1] = 0.0  # t_i = 0: no approach phase
-    out[..., 2] = LINE_T_FINAL
-    out[..., 3:6] = p
-    out[..., 6:9] = v
-    return out
 
 
 @njit(cache=True, inline="always")

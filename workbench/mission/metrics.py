@@ -16,7 +16,7 @@ import numpy as np
 from scipy.ndimage import convolve1d
 from scipy.signal import savgol_coeffs
 
-from workbench.planning.reference import I_C, I_SQRTQ, I_T0, I_TI, S_UHAT
+from workbench.planning.reference import evaluate_paths
 
 SNAP_WINDOW_S = 0.3
 """Savitzky–Golay window for the flown snap, s (15 samples at 50 Hz)."""
@@ -59,15 +59,10 @@ def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarra
     """
     idx = np.searchsorted(path_times, time, side="right") - 1
     idx = np.clip(idx, 0, len(path_times) - 1)
-    p = paths[idx]
-    t_rel = time - p[:, I_T0]
-    t_i = p[:, I_TI]
-    sq = p[:, I_SQRTQ]
-    in1 = (t_rel >= 0.0) & (t_rel < t_i)
-    # snap = q² u with |u| = c sinh(√q (t_i − t)); phase 2 and after have none
-    mag = p[:, I_C] * sq**4 * np.sinh(sq * np.maximum(t_i - t_rel, 0.0))
-    uh_xy = np.linalg.norm(p[:, S_UHAT][:, :2], axis=1)
-    return np.where(in1, mag * uh_xy, 0.0)
+    # snap of each sample's plan in force; the jumps between phases and plans have no
+    # finite snap and are not part of it (after t_f the reference has none)
+    values, _ = evaluate_paths(paths[idx], np.asarray(time, dtype=np.float64)[:, None], n_deriv=5)
+    return np.linalg.norm(values[:, 0, 4, :2], axis=1)
 
 
 def run_metrics(

@@ -16,7 +16,7 @@ from workbench.planning.interception import (
     plan_interception,
     validate_weights,
 )
-from workbench.planning.reference import PATH_SIZE, reference_at
+from workbench.planning.reference import PATH_SIZE, evaluate_paths, reference_at
 
 __all__ = [
     "FEASIBLE",
@@ -33,6 +33,7 @@ __all__ = [
     "FollowerLimits",
     "InterceptionPlan",
     "plan_interception",
+    "evaluate_paths",
     "reference_at",
     "validate_weights",
 ]

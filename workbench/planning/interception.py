@@ -25,7 +25,7 @@ from numba import njit
 
 from workbench import GRAVITY
 from workbench.errors import ParameterError, require_finite, require_positive_finite
-from workbench.planning.reference import PATH_SIZE
+from workbench.planning.reference import PATH_SIZE, clear_row, evaluate_paths, pack_order1
 
 # --- status and feasibility outcomes -------------------------------------------------
 STATUS_OK = 0
@@ -129,6 +129,7 @@ def _plan_kernel(
     uh = np.empty(3)
     p2 = np.empty(3)
     v2 = np.empty(3)
+    dock0 = np.empty(3)
     for i in range(n):
         ok_input = True
         fi = i * follower_stride  # 0: one follower for all hypotheses; 1: one per hypothesis
@@ -164,9 +165,7 @@ def _plan_kernel(
             for col in range(_NCOL):
                 summary[i, col] = 0.0
             if write_paths:
-                for col in range(PATH_SIZE):
-                    packed[i, col] = 0.0
-                packed[i, 0] = t0
+                clear_row(packed[i], t0)
             continue
         inside = sep <= r_s and not exact_inside
         # a zero separation has no approach direction; it needs none (t_f = 0)
@@ -287,24 +286,13 @@ def _plan_kernel(
                 summary[i, col] = 0.0
             feas[i] = FEASIBLE
             if write_paths:
-                for col in range(PATH_SIZE):
-                    packed[i, col] = 0.0
-                packed[i, 0] = t0
+                clear_row(packed[i], t0)
             continue
         feas[i] = flags
         if write_paths:
-            packed[i, 0] = t0
-            packed[i, 1] = t_i
-            packed[i, 2] = t_f
             for k in range(3):
-                packed[i, 3 + k] = leaders[i, k] + offset[k]
-                packed[i, 6 + k] = leader_vels[i, k]
-                packed[i, 9 + k] = s[k]
-                packed[i, 12 + k] = uh[k]
-                packed[i, 17 + k] = p2[k]
-                packed[i, 20 + k] = v2[k]
-            packed[i, 15] = c
-            packed[i, 16] = sqrt_q
+                dock0[k] = leaders[i, k] + offset[k]
+            pack_order1(packed[i], t0, t_i, t_f, dock0, leader_vels[i], s, uh, c, sqrt_q, p2, v2)
 
 
 def _as_vec3(name: str, value: object) -> np.ndarray:
@@ -441,11 +429,7 @@ class InterceptionPlan:
 
     def phase(self, t: np.ndarray | float) -> np.ndarray:
         """Phase at relative times ``t`` (s): 1 approach, 2 final, 3 done; (N, M)."""
-        p = self._require_paths()
-        tt = np.atleast_1d(np.asarray(t, dtype=np.float64))[None, :]
-        t_i = p[:, 1:2]
-        t_f = p[:, 2:3]
-        return np.where(tt < t_i, 1, np.where(tt < t_f, 2, 3)).astype(np.int8)
+        return evaluate_paths(self._require_paths(), np.maximum(np.atleast_1d(t), 0.0), relative=True)[1]
 
     def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the absolute path at relative times ``t``.
@@ -460,29 +444,9 @@ class InterceptionPlan:
         """
         if order not in (0, 1, 2, 3, 4):
             raise ParameterError("order", order, "0, 1, 2, 3 or 4")
-        p = self._require_paths()
-        tt = np.maximum(np.atleast_1d(np.asarray(t, dtype=np.float64)), 0.0)[None, :, None]
-        t_i = p[:, None, 1:2]
-        t_f = p[:, None, 2:3]
-        d0, v = p[:, None, 3:6], p[:, None, 6:9]
-        s, uh = p[:, None, 9:12], p[:, None, 12:15]
-        c, sq = p[:, None, 15:16], p[:, None, 16:17]
-        p2, v2 = p[:, None, 17:20], p[:, None, 20:23]
-        tau = sq * np.maximum(t_i - tt, 0.0)
-        in1 = tt < t_i
-        in2 = (tt >= t_i) & (tt < t_f)
-        # d^k/dt^k of ûc·sinh(√q(t_i − t)) = ûc(−√q)^k · (sinh if k even else cosh)
-        hyp = np.sinh(tau) if order % 2 == 0 else np.cosh(tau)
-        e1 = uh * c * (-sq) ** order * hyp
-        if order == 0:
-            e1 = e1 + s
-            e2 = p2 + v2 * (tt - t_i)
-            rel = np.where(in1, e1, np.where(in2, e2, 0.0))
-            return d0 + v * tt + rel
-        if order == 1:
-            rel = np.where(in1, e1, np.where(in2, v2, 0.0))
-            return v + rel
-        return np.where(in1, e1, 0.0) * np.ones_like(tt)
+        tt = np.maximum(np.atleast_1d(np.asarray(t, dtype=np.float64)), 0.0)
+        values, _ = evaluate_paths(self._require_paths(), tt, relative=True, n_deriv=order + 1)
+        return values[:, :, order]
 
     def take(self, index: np.ndarray | int) -> "InterceptionPlan":
         """A plan holding only the hypotheses at ``index``."""
