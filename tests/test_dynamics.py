@@ -43,8 +43,12 @@ def test_defaults_match_spec() -> None:
     assert packed[vp.P_MASS] == p.mass
     assert packed[vp.P_TMAX] == pytest.approx(p.thrust_max)
     assert packed[vp.P_ATT_KD] == p.att_kd
-    assert packed[vp.P_DRAG_COMP] == 0.0
-    assert VehicleParams(drag_compensation=True).pack()[vp.P_DRAG_COMP] == 1.0
+    assert packed[vp.P_DRAG_MODEL] == 0.0
+    # a perfect drag model feeds the vehicle's own k_d forward; an explicit belief overrides it
+    assert VehicleParams(drag_compensation=True, drag_coefficient=0.3).pack()[vp.P_DRAG_MODEL] == 0.3
+    assert VehicleParams(drag_coefficient=0.3, drag_model=0.05).pack()[vp.P_DRAG_MODEL] == 0.05
+    with pytest.raises(ParameterError, match="drag_model"):
+        VehicleParams(drag_model=-1.0)
     # the follower has no drag model but estimates its disturbance by default (0.5 s); 0 = off
     assert p.bias_tau == vp.DEFAULT_BIAS_TAU == 0.5
     assert packed[vp.P_BIAS_TAU] == 0.5

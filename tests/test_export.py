@@ -64,7 +64,7 @@ def test_export_writes_every_listed_file(snapshot: tuple[Path, int, str]) -> Non
     assert Scenario.from_toml(text) == Scenario.load(PRESET).with_overrides(OVERRIDES)
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["missions"][0]["seed"] == 3
-    assert {"docked", "time_to_dock", "miss_distance", "snap_xy_flown"} <= set(metrics["missions"][0])
+    assert {"docked", "time_to_dock", "closest_approach", "snap_xy_flown"} <= set(metrics["missions"][0])
     assert set(metrics["comparison"]) == {"naive", "no-replan"}
     manifest = json.loads((out / "snapshot.json").read_text())
     assert [f["name"] for f in manifest["figures"]] == list(FIGURE_TITLES)

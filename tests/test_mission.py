@@ -24,7 +24,7 @@ def test_fig5_ideal_docks() -> None:
     batch = run_missions(s)
     m = batch.metrics[0]
     assert m["docked"], m
-    assert m["miss_distance"] <= s.mission.r_dock
+    assert m["closest_approach"] <= s.mission.r_dock
     assert 0 < m["time_to_dock"] < 30
     assert m["contact_speed"] is not None and m["contact_speed"] < 4.0
 
@@ -41,9 +41,9 @@ def test_fig7_replanning_beats_no_replanning() -> None:
     replan = run_missions(s, seeds)
     none = run_missions(s.set("mission", "strategy", "no-replan"), seeds)
     docked = sum(m["docked"] for m in replan.metrics)
-    missed = sum(m["miss_distance"] > 0.5 for m in none.metrics)
-    assert docked >= 0.75 * len(seeds), [m["miss_distance"] for m in replan.metrics]
-    assert missed >= 0.5 * len(seeds) + 1, [m["miss_distance"] for m in none.metrics]
+    missed = sum(m["closest_approach"] > 0.5 for m in none.metrics)
+    assert docked >= 0.75 * len(seeds), [m["closest_approach"] for m in replan.metrics]
+    assert missed >= 0.5 * len(seeds) + 1, [m["closest_approach"] for m in none.metrics]
 
 
 def test_fig8_greedy_reference_snap_below_naive() -> None:
@@ -103,10 +103,10 @@ def test_run_cli_json_and_errors() -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    keys = {"seed", "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed", "peak_tilt_deg",
+    keys = {"seed", "docked", "time_to_dock", "closest_approach", "contact_speed", "peak_speed", "peak_tilt_deg",
             "snap_xy_flown", "snap_xy_reference", "replans", "commit_time"}
     assert len(out["missions"]) == 2 and keys <= set(out["missions"][0])
-    assert "success_rate" in out["summary"] and "miss_distance_median" in out["summary"]
+    assert "success_rate" in out["summary"] and "closest_approach_median" in out["summary"]
     for args, needle in ((["run", "no_such_preset"], "preset"), (["run", "default", "--set", "planner.w1=-1"], "planner.w1")):
         proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True, timeout=300)
         assert proc.returncode == 2
@@ -117,11 +117,11 @@ def test_run_cli_table() -> None:
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", "paper_fig5_ideal"], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert "miss_distance" in proc.stdout and "success rate" in proc.stdout
+    assert "closest_approach" in proc.stdout and "success rate" in proc.stdout
 
 
 def test_drag_blind_follower_does_not_dock() -> None:
     """Without the disturbance observer, body drag leaves the follower trailing (SPEC §6)."""
     s = Scenario.load("paper_fig5_ideal").with_overrides(["follower.bias_tau=0", "mission.time_limit=25"])
     m = run_missions(s).metrics[0]
-    assert not m["docked"] and m["miss_distance"] > 0.3
+    assert not m["docked"] and m["closest_approach"] > 0.3

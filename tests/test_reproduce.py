@@ -109,7 +109,7 @@ def test_report_numbers_come_from_the_run(report: tuple[Path, int, str]) -> None
         assert rows["fig8_snap_flown"]["numbers"][k] == pytest.approx(np.mean(vals), rel=1e-12)
     # Fig 7: with re-planning docks; without it misses more
     r7, n7 = rows["fig7_miss_replan"]["values"], rows["fig7_miss_no_replan"]["values"]
-    assert np.mean(r7["miss_distance"]) < np.mean(n7["miss_distance"])
+    assert np.mean(r7["closest_approach"]) < np.mean(n7["closest_approach"])
     # Fig 5: the ideal mission's time to dock
     sc5 = Scenario.load("paper_fig5_ideal")
     m5 = run_missions(sc5).metrics[0]

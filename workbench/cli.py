@@ -217,8 +217,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
         return 0
-    cols = ["seed", "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed",
-            "peak_tilt_deg", "snap_xy_flown", "snap_xy_reference", "replans", "commit_time"]
+    cols = ["seed", "end", "time_to_dock", "plan_vs_flight", "contact_speed", "closest_approach", "tracking_rms",
+            "time_at_tilt_limit", "jerk_rms_flown", "peak_tilt_deg", "snap_xy_flown", "replans"]
     rows = [[_fmt(m[c]) for c in cols] for m in result["missions"]]
     widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(cols)]
     print("  ".join(c.rjust(w) for c, w in zip(cols, widths)))

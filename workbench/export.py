@@ -197,10 +197,16 @@ def _escape(text: str) -> str:
 
 _METRIC_ROWS: tuple[tuple[str, str, str], ...] = (
     ("docked", "docked", ""),
-    ("status", "end", ""),
+    ("end", "end", ""),
     ("time_to_dock", "time to dock", "s"),
-    ("miss_distance", "closest approach", "m"),
+    ("plan_vs_flight", "plan vs flight (time to dock ÷ first plan's)", ""),
+    ("closest_approach", "closest approach", "m"),
     ("contact_speed", "contact speed", "m/s"),
+    ("approach_angle_deg", "approach angle (0° = from behind)", "°"),
+    ("tracking_rms", "tracking error RMS", "m"),
+    ("tracking_max", "tracking error max", "m"),
+    ("time_at_tilt_limit", "time at the tilt limit", "s"),
+    ("jerk_rms_flown", "flown jerk RMS", "m/s³"),
     ("peak_speed", "peak speed", "m/s"),
     ("peak_accel", "peak acceleration", "m/s²"),
     ("peak_tilt_deg", "peak tilt", "°"),
@@ -246,7 +252,7 @@ def verdict(batch: "MissionBatch", *, run: int = 0) -> str:
     m = batch.metrics[run]
     if m["docked"]:
         return f"Docked in {m['time_to_dock']:.2f} s, contact speed {m['contact_speed']:.2f} m/s"
-    return f"Not docked ({m['status']}): closest approach {m['miss_distance']:.2f} m"
+    return f"Not docked ({m['end']}): closest approach {m['closest_approach']:.2f} m"
 
 
 # --- the snapshot ---------------------------------------------------------------------

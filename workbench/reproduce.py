@@ -178,7 +178,7 @@ def experiment_fig7(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[
 
     sc = Scenario.load("paper_fig7_replanning")
     batches = {s: _fly(sc, seeds, s) for s in ("greedy", "no-replan")}
-    miss = {s: [m["miss_distance"] for m in b.metrics] for s, b in batches.items()}
+    miss = {s: [m["closest_approach"] for m in b.metrics] for s, b in batches.items()}
     docked = {s: int(sum(m["docked"] for m in b.metrics)) for s, b in batches.items()}
     r_dock = sc.mission.r_dock
     rows = []
@@ -191,8 +191,8 @@ def experiment_fig7(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[
             f"{_g(mu)} ± {_g(sd)} m; {docked[s]} of {len(seeds)} docked",
             f"Closest approach to the docking point, mean ± sample std over {len(seeds)} seeds; docking means "
             f"within r_dock = {r_dock:g} m. Hypotheses uniform around the true leader (the paper's model).",
-            [mu, sd, docked[s], len(seeds)], {"miss_distance": miss[s], "docked": docked[s]}))
-    return rows, {"seeds": [int(s) for s in seeds], "miss_distance": miss, "docked": docked}, batches
+            [mu, sd, docked[s], len(seeds)], {"closest_approach": miss[s], "docked": docked[s]}))
+    return rows, {"seeds": [int(s) for s in seeds], "closest_approach": miss, "docked": docked}, batches
 
 
 def _plan_tf(scenario: "Scenario", speed_vector: Sequence[float] | None = None) -> tuple[float, float, float]:
@@ -277,10 +277,10 @@ def experiment_fig5() -> tuple[list[Row], dict[str, Any], "MissionBatch"]:
         Row("fig5_docking", "Fig 5", "ideal docking: time to dock (s), planned t_i and t_f at t = 0 (s)",
             f"docks (R_s = {PAPER['r_s']:g}, w1 = {PAPER['w1']:g}, w2 = {PAPER['w2']:g})",
             ("docked in " if m["docked"] else "NOT docked; closest ") +
-            (f"{_g(dock_t)} s" if m["docked"] else f"{_g(m['miss_distance'])} m") +
+            (f"{_g(dock_t)} s" if m["docked"] else f"{_g(m['closest_approach'])} m") +
             f"; planned t_i {_g(t_i)} s, t_f {_g(t_f)} s",
             f"Separation at start |e0| = {sep:.2f} m; the flight ends within r_dock = {sc.mission.r_dock:g} m.",
-            [dock_t if m["docked"] else m["miss_distance"], t_i, t_f], {"metrics": m}),
+            [dock_t if m["docked"] else m["closest_approach"], t_i, t_f], {"metrics": m}),
         Row("fig5_contact", "Fig 5", "relative speed at contact (m/s); planned final relative speed (m/s)", "–",
             f"{_g(contact)} m/s; planned {_g(sqrt_w2)} m/s",
             "The plan arrives at relative speed √w2; the flown value is the follower's relative speed when it first "

@@ -137,6 +137,9 @@ class FollowerSpec:
     thrust_to_weight: float = _spec(2.0, _num(1.05, 10.0), "maximum thrust / (m g)")
     motor_tau: float = _spec(0.0, _num(0.0, 1.0), "first-order motor lag time constant, s (0: none)")
     bias_tau: float = _spec(0.5, _num(0.0, 10.0), "disturbance-observer time constant, s (0: off, drag-blind)")
+    drag_model: float = _spec(
+        0.0, _num(0.0, 10), "drag coefficient the controller believes and feeds forward, N/(m/s)² (0: none, "
+        "the paper's follower; k_d: a perfect model)")
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,20 @@ class PlannerSpec:
     inside: str = _spec("direct", _choice("direct", "exact"), "plan inside R_s: straight in, or the exact optimum")
     drop_infeasible: bool = _spec(True, _bool(), "drop candidates that break a follower limit (unless all do)")
     jump_weight: float = _spec(0.0, _num(0.0, 1e4), "selection penalty per m/s of velocity jump at re-plan")
+    order: int = _spec(
+        1, _num(1, 3, integer=True), "planner order: 1 the paper's closed form (velocity may jump), 2 or 3 the "
+        "state-aware smooth planner (starts from the follower's velocity, and for 3 its acceleration)")
+    c2: float = _spec(0.0, _num(0.0, 1e4), "acceleration weight c2 of the smooth planner, s² (> 0 for order 2)")
+    c3: float = _spec(1.0, _num(0.0, 1e4), "jerk weight c3 of the smooth planner, s⁴ (> 0 for order 3)")
+    contact_speed: float = _spec(0.0, _num(0.0, 5.0), "closing speed v_c at contact of the smooth planner, m/s")
+    weight_auto: bool = _spec(
+        False, _bool(), "raise the smooth planner's top weight (×2 … ×64) per hypothesis until the path is flyable")
+    reset_error: float = _spec(
+        1.0, _num(0.0, 1e3, lo_open=True), "tracking error above which a re-plan starts from the measured state "
+        "instead of the reference, m")
+    max_start_jump: float = _spec(
+        3.0, _num(0.0, 1e3, lo_open=True), "largest start velocity step of an order-1 plan before it is "
+        "infeasible (InfeasibleStartJump), m/s")
 
 
 @dataclass(frozen=True)
@@ -174,13 +191,19 @@ class EstimatorSpec:
 class MissionSpec:
     """Strategy, rates and endings (SPEC §4, §7)."""
 
-    strategy: str = _spec("greedy", _choice("greedy", "naive", "no-replan"), "path selection strategy")
+    strategy: str = _spec("greedy", _choice("greedy", "naive", "mmse", "no-replan"), "path selection strategy")
     replan_period: float = _spec(1.0, _num(0.02, 60.0), "re-planning period, s")
     commit_replan: bool = _spec(True, _bool(), "after commit, re-plan to the current L* each period")
+    replan_at_end: bool = _spec(
+        True, _bool(), "re-plan at once when the plan in force ends before contact (false: the reference waits "
+        "on the docking point until the next re-plan, as in the paper)")
     physics_rate: float = _spec(500.0, _num(50.0, 20000.0), "physics (and attitude loop) rate, Hz")
     control_rate: float = _spec(50.0, _num(1.0, 2000.0), "outer-loop (LQR) rate, Hz")
     time_limit: float = _spec(60.0, _num(0.1, 3600.0), "mission time limit, s")
     r_dock: float = _spec(0.15, _num(0.001, 10.0), "docking radius, m")
+    max_contact_speed: float = _spec(
+        0.5, _num(0.0, 100.0, lo_open=True), "largest relative speed at the docking radius that counts as docked; "
+        "faster is a collision, m/s")
     seed: int = _spec(0, _num(0, 2**63 - 1, integer=True), "random seed")
 
 
@@ -277,6 +300,11 @@ class Scenario:
             )
         if self.estimator.sensor_rate > m.physics_rate:
             raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate, f"≤ mission.physics_rate = {m.physics_rate:g}")
+        p = self.planner
+        if p.order == 2 and not p.c2 > 0.0:
+            raise ScenarioError("planner.c2", p.c2, "> 0 for planner.order = 2")
+        if p.order == 3 and not p.c3 > 0.0:
+            raise ScenarioError("planner.c3", p.c3, "> 0 for planner.order = 3")
         if self.estimator.n_l_max > self.estimator.particles:
             raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max, f"≤ estimator.particles = {self.estimator.particles}")
 

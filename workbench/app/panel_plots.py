@@ -30,22 +30,26 @@ def verdict_text(batch: "MissionBatch", *, run: int = 0) -> str:
     if m["docked"]:
         return (f"**Docked** in {_f(m['time_to_dock'], '.2f', 's')}, "
                 f"contact speed {_f(m['contact_speed'], '.2f', 'm/s')}")
-    return f"**Not docked** ({m['status']}): closest {_f(m['miss_distance'], '.2f', 'm')} from the docking point"
+    return f"**Not docked** ({m['end']}): closest {_f(m['closest_approach'], '.2f', 'm')} from the docking point"
 
 
 def metrics_markdown(batch: "MissionBatch", *, run: int = 0) -> str:
-    """The SPEC §7 metrics of one run as a compact markdown table."""
+    """The mission metrics of one run as a compact markdown table."""
     m = batch.metrics[run]
     sc = batch.scenario
     rows = [
-        ("docked", "yes" if m["docked"] else f"no ({m['status']})"),
+        ("docked", "yes" if m["docked"] else f"no ({m['end']})"),
         ("time to dock", _f(m["time_to_dock"], ".2f", "s")),
-        ("miss distance", _f(m["miss_distance"], ".3f", "m")),
-        ("contact speed", _f(m["contact_speed"], ".2f", "m/s")),
+        ("plan vs flight", _f(m["plan_vs_flight"], ".2f")),
+        ("closest approach", _f(m["closest_approach"], ".3f", "m")),
+        ("contact speed", f"{_f(m['contact_speed'], '.2f', 'm/s')} (limit {sc.mission.max_contact_speed:g})"),
+        ("tracking error RMS / max", f"{_f(m['tracking_rms'], '.3f')} / {_f(m['tracking_max'], '.3f', 'm')}"),
+        ("time at tilt limit", _f(m["time_at_tilt_limit"], ".2f", "s")),
+        ("flown jerk RMS", _f(m["jerk_rms_flown"], ".3g", "m/s³")),
         ("peak speed", f"{_f(m['peak_speed'], '.2f', 'm/s')} (limit {sc.follower.max_speed:g})"),
         ("peak accel", _f(m["peak_accel"], ".2f", "m/s²")),
         ("peak tilt", f"{_f(m['peak_tilt_deg'], '.1f', '°')} (limit {sc.follower.max_tilt_deg:g})"),
-        ("snap xy, flown", _f(m["snap_xy_flown"], ".3g", "m/s⁴")),
+        ("snap xy, flown", f"{_f(m['snap_xy_flown'], '.3g', 'm/s⁴')} ({_f(m['snap_filter_hz'], '.2g', 'Hz')} filter)"),
         ("snap xy, reference", _f(m["snap_xy_reference"], ".3g", "m/s⁴")),
         ("re-plans", str(m["replans"])),
         ("commit time", _f(m["commit_time"], ".2f", "s")),

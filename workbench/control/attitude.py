@@ -47,7 +47,7 @@ from workbench.dynamics.vehicle import (
     P_ATT_KI,
     P_ATT_KP,
     P_ATT_N,
-    P_DRAG_COMP,
+    P_DRAG_MODEL,
     P_KDRAG,
     P_MASS,
     P_MOTOR_TAU,
@@ -108,8 +108,8 @@ def g_kin_force(
     fx = m * ux
     fy = m * uy
     fz = m * (uz + _G)
-    if par[P_DRAG_COMP] != 0.0:
-        kd = par[P_KDRAG]
+    kd = par[P_DRAG_MODEL]
+    if kd != 0.0:
         sp = math.sqrt(vx * vx + vy * vy + vz * vz)
         fx += kd * sp * vx
         fy += kd * sp * vy

@@ -49,7 +49,7 @@ from numba import njit
 
 from workbench import GRAVITY
 from workbench.control.attitude import C_A_ACH, C_BIAS, C_OBS_INIT, C_V_PREV
-from workbench.dynamics.vehicle import P_BIAS_TAU, P_DRAG_COMP, P_KDRAG, P_MASS, P_TMAX
+from workbench.dynamics.vehicle import P_BIAS_TAU, P_DRAG_MODEL, P_KDRAG, P_MASS, P_TMAX
 
 _G = GRAVITY
 
@@ -141,8 +141,8 @@ def record_achieved(
     ax = fx / m
     ay = fy / m
     az = fz / m - _G
-    if par[P_DRAG_COMP] != 0.0:
-        dm = par[P_KDRAG] * math.sqrt(vx * vx + vy * vy + vz * vz) / m
+    if par[P_DRAG_MODEL] != 0.0:
+        dm = par[P_DRAG_MODEL] * math.sqrt(vx * vx + vy * vy + vz * vz) / m
         ax -= dm * vx
         ay -= dm * vy
         az -= dm * vz

@@ -21,7 +21,7 @@ P_ATT_KD        10    roll/pitch PID derivative gain, N·m·s/rad
 P_ATT_N         11    derivative filter coefficient N, rad/s
 P_YAW_KP        12    yaw-rate P gain, N·m/(rad/s)
 P_MOTOR_TAU     13    first-order thrust lag time constant, s (0 = none)
-P_DRAG_COMP     14    1.0 if the outer loop feeds drag forward (leader), else 0.0
+P_DRAG_MODEL    14    drag coefficient the outer loop feeds forward, N/(m/s)² (0 = none)
 P_BIAS_TAU      15    disturbance-observer time constant, s (0 = observer off)
 =============== ===== ===============================================
 """
@@ -50,7 +50,7 @@ P_ATT_KD = 10
 P_ATT_N = 11
 P_YAW_KP = 12
 P_MOTOR_TAU = 13
-P_DRAG_COMP = 14
+P_DRAG_MODEL = 14
 P_BIAS_TAU = 15
 N_PARAMS = 16
 
@@ -76,9 +76,12 @@ class VehicleParams:
         att_filter_n: Derivative filter coefficient N of ``D·N·s/(s+N)``, rad/s (> 0).
         yaw_rate_kp: Yaw-rate P gain, N·m/(rad/s) (> 0).
         motor_tau: Thrust first-order lag time constant, s (>= 0; 0 = no lag).
-        drag_compensation: Feed the drag force ``k_d |v| v`` forward in `g_kin`.  On for the
-            leader so it holds its straight line; off for the follower, whose controller does
-            not model drag (paper §IV).
+        drag_compensation: Feed the vehicle's own drag ``k_d |v| v`` forward in `g_kin` (a
+            perfect drag model).  On for the leader so it holds its straight line.
+        drag_model: The drag coefficient the outer loop *believes* and feeds forward,
+            N/(m/s)² (>= 0), overriding ``drag_compensation``; None = ``drag_coefficient``
+            when ``drag_compensation`` is on, else 0.  The paper's follower does not model
+            drag (0); a wrong value studies model error (the observer absorbs the rest).
         bias_tau: Time constant of the outer loop's acceleration-disturbance observer, s
             (>= 0; 0 turns it off).  The observer (`workbench.control.disturbance`, after
             Freyja's LQR with bias estimation) estimates an unknown, slowly varying
@@ -102,6 +105,7 @@ class VehicleParams:
     yaw_rate_kp: float = 0.23
     motor_tau: float = 0.0
     drag_compensation: bool = False
+    drag_model: float | None = None
     bias_tau: float = DEFAULT_BIAS_TAU
 
     def __post_init__(self) -> None:
@@ -140,6 +144,18 @@ class VehicleParams:
             checked.append(v)
         object.__setattr__(self, "inertia", tuple(checked))
         object.__setattr__(self, "drag_compensation", bool(self.drag_compensation))
+        if self.drag_model is not None:
+            v = require_finite("drag_model", self.drag_model)
+            if not v >= 0.0:
+                raise ParameterError("drag_model", self.drag_model, "a finite number >= 0")
+            object.__setattr__(self, "drag_model", v)
+
+    @property
+    def drag_feedforward(self) -> float:
+        """The drag coefficient the outer loop feeds forward, N/(m/s)²."""
+        if self.drag_model is not None:
+            return self.drag_model
+        return self.drag_coefficient if self.drag_compensation else 0.0
 
     @property
     def thrust_max(self) -> float:
@@ -161,7 +177,7 @@ class VehicleParams:
         out[P_ATT_N] = self.att_filter_n
         out[P_YAW_KP] = self.yaw_rate_kp
         out[P_MOTOR_TAU] = self.motor_tau
-        out[P_DRAG_COMP] = 1.0 if self.drag_compensation else 0.0
+        out[P_DRAG_MODEL] = self.drag_feedforward
         out[P_BIAS_TAU] = self.bias_tau
         return out
 

@@ -180,7 +180,7 @@ def record_mission(batch: "MissionBatch", *, run: int = 0, fps: float = 20.0, ho
             rec.insert_sleep(frame_dt)
         m = batch.metrics[run]
         text = (f"docked at t = {m['time_to_dock']:.2f} s, contact {m['contact_speed']:.2f} m/s" if m["docked"]
-                else f"not docked ({m['status']}), closest {m['miss_distance']:.2f} m")
+                else f"not docked ({m['end']}), closest {m['closest_approach']:.2f} m")
         scene.add_label("/verdict", text, position=tuple(float(v) for v in fp[-1] + np.array([0.0, 0.0, 1.5])))
         rec.insert_sleep(hold_s)
         return rec.serialize()

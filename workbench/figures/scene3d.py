@@ -149,7 +149,7 @@ def figure_scene3d(batch: "MissionBatch", *, run: int = 0, max_candidates: int =
         data.append(_sphere(dock, sc.planner.r_s, f"safety sphere R_s = {sc.planner.r_s:g} m (at the end)",
                             st.LEADER))
     m = batch.metrics[run]
-    verdict = f"docked at t = {m['time_to_dock']:.2f} s" if m["docked"] else f"not docked ({m['status']})"
+    verdict = f"docked at t = {m['time_to_dock']:.2f} s" if m["docked"] else f"not docked ({m['end']})"
     layout = st.base_layout(title=title or f"3-D scene — {sc.name or 'mission'}: {verdict}", height=640,
                             hover="closest")
     layout["legend"] = {"orientation": "h", "x": 0.0, "y": 0.0, "yanchor": "top", "font": {"size": 11}}

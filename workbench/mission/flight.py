@@ -52,13 +52,14 @@ from workbench.control.disturbance import bias_update, record_achieved
 from workbench.control.lqr import axis_gains, lqr_gain
 from workbench.dynamics.rigid_body import (
     STATE_SIZE,
+    body_z,
     euler_zyx,
     rk4_step,
     tilt_angle,
     trim_state,
     true_acceleration,
 )
-from workbench.dynamics.vehicle import N_PARAMS, VehicleParams
+from workbench.dynamics.vehicle import N_PARAMS, P_KDRAG, P_MASS, P_MOTOR_TAU, VehicleParams
 from workbench.errors import ParameterError, require_positive_finite
 from workbench.planning.reference import LINE_T_FINAL, PATH_SIZE, reference_at, straight_line_path
 
@@ -73,6 +74,8 @@ STATUS_NONFINITE = 3
 """A state became NaN/inf."""
 STATUS_STOPPED = 4
 """Stopped by the caller (e.g. time limit); the kernel never sets it."""
+STATUS_COLLISION = 5
+"""Reached the docking radius faster than the allowed contact speed."""
 
 PARALLEL_MIN_RUNS = 16
 """Below this many runs the thread pool's start/stop cost outweighs the gain."""
@@ -98,7 +101,25 @@ L_FA = 35
 L_PHASE = 38
 L_TILT_CMD = 39
 L_BIAS = 40
-N_LOG = 43
+L_OMEGA = 43
+L_THRUST_ACT = 46
+L_THRUST_RATE = 47
+L_JERK = 48
+N_LOG = 51
+
+# Per-run results the kernel accumulates, columns of `FlightBatch.run_out`.
+R_DOCK_TIME = 0
+R_MIN_DIST = 1
+R_RELVEL = 2
+R_JERK_SQ = 5
+R_FLOWN = 6
+R_CLOSEST_TIME = 7
+R_RELPOS = 8
+N_RUN_OUT = 11
+
+# Scalar options of one kernel call, entries of its ``opts`` array.
+O_K0, O_NSTEPS, O_DT, O_CONTROL_EVERY, O_LEADER_KIN, O_RDOCK, O_DIVERGE, O_LOG_OFFSET, O_LOG_PERIOD, O_VCONTACT = range(10)
+N_OPTS = 10
 
 
 @njit(cache=True, inline="always")
@@ -141,6 +162,38 @@ def _write_nan_row(lg: np.ndarray, slot: int, t: float) -> None:
         lg[slot, j] = np.nan
 
 
+@njit(cache=True, inline="always")
+def _flown_jerk(
+    s: np.ndarray, thrust: float, thrust_rate: float, ax: float, ay: float, az: float, par: np.ndarray
+) -> tuple[float, float, float]:
+    """Exact jerk of the body from its state, m/s³ (world frame).
+
+    ``j = (Ṫ b₃ + T ḃ₃)/m − (k_d/m) d(|v| v)/dt`` with ``ḃ₃ = R (ω × e₃)`` and
+    ``d(|v| v)/dt = (v·a/|v|) v + |v| a``: no differentiation of logged signals.
+    """
+    m = par[P_MASS]
+    kd = par[P_KDRAG]
+    qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+    bx, by, bz = body_z(s)
+    # ω × e₃ in the body frame is (q, −p, 0); rotate it to the world frame
+    wx, wy = s[11], -s[10]
+    dbx = (1.0 - 2.0 * (qy * qy + qz * qz)) * wx + 2.0 * (qx * qy - qw * qz) * wy
+    dby = 2.0 * (qx * qy + qw * qz) * wx + (1.0 - 2.0 * (qx * qx + qz * qz)) * wy
+    dbz = 2.0 * (qx * qz - qw * qy) * wx + 2.0 * (qy * qz + qw * qx) * wy
+    vx, vy, vz = s[3], s[4], s[5]
+    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+    jx = (thrust_rate * bx + thrust * dbx) / m
+    jy = (thrust_rate * by + thrust * dby) / m
+    jz = (thrust_rate * bz + thrust * dbz) / m
+    if kd != 0.0 and sp > 0.0:
+        va = (vx * ax + vy * ay + vz * az) / sp
+        dm = kd / m
+        jx -= dm * (va * vx + sp * ax)
+        jy -= dm * (va * vy + sp * ay)
+        jz -= dm * (va * vz + sp * az)
+    return jx, jy, jz
+
+
 @njit(cache=True)
 def _flight_run(
     r: int,
@@ -151,24 +204,24 @@ def _flight_run(
     gains: np.ndarray,
     dock_offset: np.ndarray,
     status: np.ndarray,
-    dock_time: np.ndarray,
-    dock_relvel: np.ndarray,
-    min_dist: np.ndarray,
+    run_out: np.ndarray,
     log: np.ndarray,
-    k0: int,
-    n_steps: int,
-    dt: float,
-    control_every: int,
-    leader_kinematic: bool,
-    r_dock: float,
-    divergence_limit: float,
-    log_offset: int,
-    log_period: int,
+    opts: np.ndarray,
 ) -> None:
     """Advance run ``r`` of the batch; arguments as in `flight_kernel`."""
+    k0 = int(opts[O_K0])
+    n_steps = int(opts[O_NSTEPS])
+    dt = opts[O_DT]
+    control_every = int(opts[O_CONTROL_EVERY])
+    leader_kinematic = opts[O_LEADER_KIN] != 0.0
+    r_dock = opts[O_RDOCK]
+    divergence_limit = opts[O_DIVERGE]
+    log_period = int(opts[O_LOG_PERIOD])
+    v_contact = opts[O_VCONTACT]
     lg = log[r]
-    slot = log_offset
+    slot = int(opts[O_LOG_OFFSET])
     start = 0
+    ro = run_out[r]
     if status[r] == STATUS_ACTIVE:
         sf = state[r, 0]
         sl = state[r, 1]
@@ -182,6 +235,7 @@ def _flight_run(
         ref = np.empty(12)
         refl = np.empty(12)
         period = control_every * dt
+        tau_m = parf[P_MOTOR_TAU]
         for i in range(n_steps):
             k = k0 + i
             t = k * dt
@@ -195,6 +249,13 @@ def _flight_run(
             # inner loop of the follower at the physics rate
             tx, ty, tz = attitude_pid(cf, sf, parf, dt)
             thrust = motor_thrust(cf, parf, dt)
+            # a first-order lag gives a finite thrust rate; without one the thrust is
+            # piecewise constant and its steps are not part of the (finite) jerk
+            thrust_rate = (cf[C_T_CMD] - thrust) / tau_m if tau_m > 0.0 else 0.0
+            ax, ay, az = true_acceleration(sf, thrust, parf)
+            jx, jy, jz = _flown_jerk(sf, thrust, thrust_rate, ax, ay, az, parf)
+            ro[R_JERK_SQ] += (jx * jx + jy * jy + jz * jz) * dt
+            ro[R_FLOWN] += dt
             if is_log:
                 row = lg[slot]
                 row[L_TIME] = t
@@ -208,16 +269,21 @@ def _flight_run(
                     row[L_RA + j] = ref[6 + j]
                     row[L_U + j] = cf[C_U + j]
                     row[L_BIAS + j] = cf[C_BIAS + j]
+                    row[L_OMEGA + j] = sf[10 + j]
                 for j in range(4):
                     row[L_FQ + j] = sf[6 + j]
                     row[L_LQ + j] = sl[6 + j]
                 row[L_THRUST] = cf[C_T_CMD]
+                row[L_THRUST_ACT] = thrust
+                row[L_THRUST_RATE] = thrust_rate
                 row[L_TILT] = tilt_angle(sf)
                 row[L_TILT_CMD] = cf[C_TILT_CMD]
-                ax, ay, az = true_acceleration(sf, thrust, parf)
                 row[L_FA] = ax
                 row[L_FA + 1] = ay
                 row[L_FA + 2] = az
+                row[L_JERK] = jx
+                row[L_JERK + 1] = jy
+                row[L_JERK + 2] = jz
                 row[L_PHASE] = phase
                 slot += 1
             rk4_step(sf, thrust, tx, ty, tz, parf, dt)
@@ -234,14 +300,21 @@ def _flight_run(
             dy = sf[1] - sl[1] - off[1]
             dz = sf[2] - sl[2] - off[2]
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if d < min_dist[r]:
-                min_dist[r] = d
+            if d < ro[R_MIN_DIST]:
+                ro[R_MIN_DIST] = d
+                ro[R_CLOSEST_TIME] = t1
             start = i + 1
             if d < r_dock:
-                status[r] = STATUS_DOCKED
-                dock_time[r] = t1
+                rv2 = 0.0
+                ro[R_RELPOS] = dx
+                ro[R_RELPOS + 1] = dy
+                ro[R_RELPOS + 2] = dz
                 for j in range(3):
-                    dock_relvel[r, j] = sf[3 + j] - sl[3 + j]
+                    ro[R_RELVEL + j] = sf[3 + j] - sl[3 + j]
+                    rv2 += ro[R_RELVEL + j] ** 2
+                # a fast arrival is a collision, not a docking
+                status[r] = STATUS_DOCKED if math.sqrt(rv2) <= v_contact else STATUS_COLLISION
+                ro[R_DOCK_TIME] = t1
                 break
             if not d <= divergence_limit:
                 # NaN compares false, so this also catches non-finite states
@@ -265,21 +338,11 @@ def flight_kernel(
     gains: np.ndarray,
     dock_offset: np.ndarray,
     status: np.ndarray,
-    dock_time: np.ndarray,
-    dock_relvel: np.ndarray,
-    min_dist: np.ndarray,
+    run_out: np.ndarray,
     log: np.ndarray,
-    k0: int,
-    n_steps: int,
-    dt: float,
-    control_every: int,
-    leader_kinematic: bool,
-    r_dock: float,
-    divergence_limit: float,
-    log_offset: int,
-    log_period: int,
+    opts: np.ndarray,
 ) -> None:
-    """Advance every active run by ``n_steps`` physics steps, in place.
+    """Advance every active run by ``opts[O_NSTEPS]`` physics steps, in place.
 
     Args:
         state: (R, 2, 13) rigid-body states (follower, leader), m, m/s, quaternion, rad/s.
@@ -289,46 +352,20 @@ def flight_kernel(
         gains: (3, 2) per-axis LQR gains ``[kp, kv]`` (1/s², 1/s).
         dock_offset: (R, 3) docking point relative to the leader's position, m.
         status: (R,) int64 run status (`STATUS_*`); only ``STATUS_ACTIVE`` runs advance.
-        dock_time: (R,) time of docking, s (written on docking).
-        dock_relvel: (R, 3) follower minus leader velocity at docking, m/s.
-        min_dist: (R,) running minimum follower–docking-point distance, m.
+        run_out: (R, N_RUN_OUT) per-run results (`R_*` columns): docking time (s) and
+            follower − leader velocity there (m/s), running closest approach (m) and its
+            time (s), ∫|jerk|² dt (m²/s⁵), flown time (s) and the follower's offset from the
+            docking point at docking (m).
         log: (R, n_slots, N_LOG) log rows; this call writes one row per logged step
-            starting at ``log_offset`` (NaN after a run stops; the time column always).
-        k0: Global physics step index at the start of the call (time = k·dt).
-        n_steps: Physics steps to advance.
-        dt: Physics step, s.
-        control_every: Physics steps per control step.
-        leader_kinematic: Set the leader to its path each step instead of simulating it.
-        r_dock: Docking radius, m.
-        divergence_limit: Follower–docking-point distance that counts as diverged, m.
-        log_offset: Index of the first log row this call writes.
-        log_period: Physics steps between log rows, a multiple of ``control_every``
-            (rows at ``k % log_period == 0``, right after that control update); 0 = no log.
+            starting at ``opts[O_LOG_OFFSET]`` (NaN after a run stops; the time column always).
+        opts: (N_OPTS,) the call's scalars (`O_*`): first global physics step k0 (time =
+            k·dt), steps to advance, physics step dt (s), physics steps per control step,
+            kinematic leader (1/0), docking radius (m), divergence distance (m), first log
+            row, physics steps between log rows (a multiple of the control period, 0 = no
+            log), largest relative speed that still counts as docked (m/s).
     """
     for r in prange(state.shape[0]):
-        _flight_run(
-            r,
-            state,
-            ctrl,
-            paths,
-            params,
-            gains,
-            dock_offset,
-            status,
-            dock_time,
-            dock_relvel,
-            min_dist,
-            log,
-            k0,
-            n_steps,
-            dt,
-            control_every,
-            leader_kinematic,
-            r_dock,
-            divergence_limit,
-            log_offset,
-            log_period,
-        )
+        _flight_run(r, state, ctrl, paths, params, gains, dock_offset, status, run_out, log, opts)
 
 
 @njit(cache=True)
@@ -340,45 +377,13 @@ def flight_kernel_serial(
     gains: np.ndarray,
     dock_offset: np.ndarray,
     status: np.ndarray,
-    dock_time: np.ndarray,
-    dock_relvel: np.ndarray,
-    min_dist: np.ndarray,
+    run_out: np.ndarray,
     log: np.ndarray,
-    k0: int,
-    n_steps: int,
-    dt: float,
-    control_every: int,
-    leader_kinematic: bool,
-    r_dock: float,
-    divergence_limit: float,
-    log_offset: int,
-    log_period: int,
+    opts: np.ndarray,
 ) -> None:
     """`flight_kernel` on the calling thread only (no thread-pool overhead for small batches)."""
     for r in range(state.shape[0]):
-        _flight_run(
-            r,
-            state,
-            ctrl,
-            paths,
-            params,
-            gains,
-            dock_offset,
-            status,
-            dock_time,
-            dock_relvel,
-            min_dist,
-            log,
-            k0,
-            n_steps,
-            dt,
-            control_every,
-            leader_kinematic,
-            r_dock,
-            divergence_limit,
-            log_offset,
-            log_period,
-        )
+        _flight_run(r, state, ctrl, paths, params, gains, dock_offset, status, run_out, log, opts)
 
 
 def _count_multiples(k0: int, n_steps: int, period: int) -> int:
@@ -493,6 +498,26 @@ class FlightLog:
         return self.data[:, :, L_FA : L_FA + 3]
 
     @property
+    def omega(self) -> np.ndarray:
+        """(R, n, 3) follower body rates (p, q, r), rad/s."""
+        return self.data[:, :, L_OMEGA : L_OMEGA + 3]
+
+    @property
+    def thrust_applied(self) -> np.ndarray:
+        """(R, n) thrust the motors produce over the step from this row (after the lag), N."""
+        return self.data[:, :, L_THRUST_ACT]
+
+    @property
+    def thrust_rate(self) -> np.ndarray:
+        """(R, n) rate of the applied thrust, N/s (0 without a motor lag)."""
+        return self.data[:, :, L_THRUST_RATE]
+
+    @property
+    def follower_jerk(self) -> np.ndarray:
+        """(R, n, 3) follower jerk from the state (thrust, its rate, body rates, drag), m/s³."""
+        return self.data[:, :, L_JERK : L_JERK + 3]
+
+    @property
     def phase(self) -> np.ndarray:
         """(R, n) int64 phase of the follower's reference (1, 2, 3; −1 after stop)."""
         ph = self.data[:, :, L_PHASE]
@@ -568,6 +593,8 @@ class FlightBatch:
         control_every: Physics steps per control step (default 10 → 50 Hz).
         leader_mode: ``"simulated"`` (6-DOF with drag compensation) or ``"kinematic"``.
         r_dock: Docking radius, m.
+        max_contact_speed: Largest follower − leader speed at the docking radius that counts
+            as docked, m/s; a faster arrival ends the run as `STATUS_COLLISION`.
         divergence_limit: Follower–docking-point distance that counts as diverged, m.
         gains: LQR gain (3, 6); default `lqr_gain` at the control period.
         log_every: Control steps per log row (default 1: every control step, 50 Hz);
@@ -594,6 +621,7 @@ class FlightBatch:
         control_every: int = 10,
         leader_mode: str = "simulated",
         r_dock: float = 0.15,
+        max_contact_speed: float = math.inf,
         divergence_limit: float = 1e3,
         gains: np.ndarray | None = None,
         log_every: int = 1,
@@ -618,6 +646,9 @@ class FlightBatch:
         self.leader_mode = leader_mode
         self.r_dock = require_positive_finite("r_dock", r_dock)
         self.divergence_limit = require_positive_finite("divergence_limit", divergence_limit)
+        if not max_contact_speed > 0.0:
+            raise ParameterError("max_contact_speed", max_contact_speed, "a number > 0 (m/s), inf for any")
+        self.max_contact_speed = float(max_contact_speed)
         self.follower_runs = _params_per_run("follower", follower, VehicleParams(), r)
         self.leader_runs = _params_per_run(
             "leader", leader, DEFAULT_LEADER, r
@@ -678,18 +709,24 @@ class FlightBatch:
 
         self.step = 0
         self.status = np.zeros(r, dtype=np.int64)
-        self.dock_time = np.full(r, np.nan)
-        self.dock_relvel = np.full((r, 3), np.nan)
+        self.run_out = np.zeros((r, N_RUN_OUT))
+        self.run_out[:, R_DOCK_TIME] = np.nan
+        self.run_out[:, R_RELVEL : R_RELVEL + 3] = np.nan
+        self.run_out[:, R_RELPOS : R_RELPOS + 3] = np.nan
         d = np.linalg.norm(
             self.state[:, FOLLOWER, 0:3] - self.state[:, LEADER, 0:3] - self.docking_offset,
             axis=1,
         )
-        self.min_distance = d.copy()
+        self.run_out[:, R_MIN_DIST] = d
         at_start = d < self.r_dock
-        self.status[at_start] = STATUS_DOCKED
-        self.dock_time[at_start] = 0.0
-        self.dock_relvel[at_start] = (
-            self.state[at_start, FOLLOWER, 3:6] - self.state[at_start, LEADER, 3:6]
+        rel = self.state[at_start, FOLLOWER, 3:6] - self.state[at_start, LEADER, 3:6]
+        self.status[at_start] = np.where(
+            np.linalg.norm(rel, axis=1) <= self.max_contact_speed, STATUS_DOCKED, STATUS_COLLISION
+        )
+        self.run_out[at_start, R_DOCK_TIME] = 0.0
+        self.run_out[at_start, R_RELVEL : R_RELVEL + 3] = rel
+        self.run_out[at_start, R_RELPOS : R_RELPOS + 3] = (
+            self.state[at_start, FOLLOWER, 0:3] - self.state[at_start, LEADER, 0:3] - self.docking_offset[at_start]
         )
         if int(log_every) != log_every or log_every < 0:
             raise ParameterError("log_every", log_every, "an integer >= 0")
@@ -705,6 +742,37 @@ class FlightBatch:
     def time(self) -> float:
         """Current simulation time, s."""
         return self.step * self.dt
+
+    @property
+    def dock_time(self) -> np.ndarray:
+        """(R,) time the follower reached the docking radius, s (NaN if it has not)."""
+        return self.run_out[:, R_DOCK_TIME]
+
+    @property
+    def dock_relvel(self) -> np.ndarray:
+        """(R, 3) follower − leader velocity at the docking radius, m/s (NaN if not reached)."""
+        return self.run_out[:, R_RELVEL : R_RELVEL + 3]
+
+    @property
+    def dock_relpos(self) -> np.ndarray:
+        """(R, 3) follower − docking point at the docking radius, m (NaN if not reached)."""
+        return self.run_out[:, R_RELPOS : R_RELPOS + 3]
+
+    @property
+    def min_distance(self) -> np.ndarray:
+        """(R,) closest approach to the docking point so far, m."""
+        return self.run_out[:, R_MIN_DIST]
+
+    @property
+    def closest_time(self) -> np.ndarray:
+        """(R,) when the closest approach happened, s."""
+        return self.run_out[:, R_CLOSEST_TIME]
+
+    @property
+    def jerk_rms(self) -> np.ndarray:
+        """(R,) RMS of the follower's exact jerk over its flight so far, m/s³."""
+        flown = self.run_out[:, R_FLOWN]
+        return np.sqrt(self.run_out[:, R_JERK_SQ] / np.where(flown > 0.0, flown, np.nan))
 
     @property
     def active(self) -> np.ndarray:
@@ -770,28 +838,19 @@ class FlightBatch:
             grown[:, : self.n_logged] = self._log[:, : self.n_logged]
             self._log = grown
         kernel = flight_kernel if self.parallel else flight_kernel_serial
-        kernel(
-            self.state,
-            self.ctrl,
-            self.paths,
-            self.params,
-            self.gains,
-            self.docking_offset,
-            self.status,
-            self.dock_time,
-            self.dock_relvel,
-            self.min_distance,
-            self._log,
-            self.step,
-            n_steps,
-            self.dt,
-            self.control_every,
-            self.leader_mode == "kinematic",
-            self.r_dock,
-            self.divergence_limit,
-            self.n_logged,
-            self.log_period,
-        )
+        opts = np.zeros(N_OPTS)
+        opts[O_K0] = self.step
+        opts[O_NSTEPS] = n_steps
+        opts[O_DT] = self.dt
+        opts[O_CONTROL_EVERY] = self.control_every
+        opts[O_LEADER_KIN] = 1.0 if self.leader_mode == "kinematic" else 0.0
+        opts[O_RDOCK] = self.r_dock
+        opts[O_DIVERGE] = self.divergence_limit
+        opts[O_LOG_OFFSET] = self.n_logged
+        opts[O_LOG_PERIOD] = self.log_period
+        opts[O_VCONTACT] = self.max_contact_speed
+        kernel(self.state, self.ctrl, self.paths, self.params, self.gains, self.docking_offset, self.status,
+               self.run_out, self._log, opts)
         start = self.n_logged
         self.n_logged = need
         self.step += n_steps

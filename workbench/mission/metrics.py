@@ -1,10 +1,16 @@
-"""Mission metrics (SPEC §7), computed from a flight log and the plans that were in force.
+"""Mission metrics, computed from a flight log, the kernel's exact integrals and the plans.
 
-The flown snap comes from the simulated acceleration (a function of the state, logged
-at the control rate), differentiated twice by a Savitzky–Golay filter: a local cubic
-fit over ``SNAP_WINDOW_S`` is the "light low-pass", and it never differentiates
-positions.  The reference snap is the smooth-part snap of the plan in force at each
-instant, evaluated in closed form.
+Window-free figures first: the flown jerk RMS is integrated exactly from the vehicle
+state at every physics step (thrust, its rate, body rates, drag — nothing is
+differentiated numerically); the tracking error compares the flown position with the
+reference in force; the plan-vs-flight ratio sets the flown time to dock against the
+time the first plan reaches the docking radius.
+
+The flown snap (the paper's Fig 8 figure of merit, the time-mean of ``|snap_xy|``) has
+no window-free form on a flown signal with steps, so it is computed from the simulated
+acceleration (a function of the state) differentiated twice by a Savitzky–Golay
+filter, and reported with that filter's −3 dB bandwidth.  The reference snap is the
+smooth-part snap of the plan in force, in closed form.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import convolve1d
-from scipy.signal import savgol_coeffs
+from scipy.signal import freqz, savgol_coeffs
 
 from workbench.planning.reference import evaluate_paths
 
@@ -28,6 +34,28 @@ def _second_derivative_filter(window: int, poly: int, dt: float) -> np.ndarray:
     return savgol_coeffs(window, poly, deriv=2, delta=dt, use="conv")
 
 
+def _window(n: int, dt: float) -> tuple[int, int]:
+    """Savitzky–Golay window length and polynomial order for ``n`` samples ``dt`` apart."""
+    win = max(5, int(round(SNAP_WINDOW_S / dt)) | 1)
+    if win > n:
+        win = n if n % 2 == 1 else n - 1
+    return win, min(3, win - 1)
+
+
+@lru_cache(maxsize=32)
+def snap_filter_bandwidth(dt: float, n: int = 10**6) -> float:
+    """−3 dB bandwidth of the flown-snap filter at sample step ``dt`` (s), Hz.
+
+    The frequency where the matching Savitzky–Golay smoother's gain first falls to
+    1/√2: the second-derivative filter differentiates what that smoother passes.
+    """
+    win, poly = _window(n, dt)
+    h = savgol_coeffs(win, poly, deriv=0, use="conv")
+    w, resp = freqz(h, worN=4096, fs=1.0 / dt)
+    below = np.flatnonzero(np.abs(resp) < 1.0 / math.sqrt(2.0))
+    return float(w[below[0]]) if below.size else float(0.5 / dt)
+
+
 def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
     """``|d²a_xy/dt²|`` of a flown acceleration trace, m/s⁴.
 
@@ -39,10 +67,7 @@ def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
     if n < 5:
         return np.zeros(n)
     dt = float(time[1] - time[0])
-    win = max(5, int(round(SNAP_WINDOW_S / dt)) | 1)
-    if win > n:
-        win = n if n % 2 == 1 else n - 1
-    poly = min(3, win - 1)
+    win, poly = _window(n, dt)
     coeffs = _second_derivative_filter(win, poly, round(dt, 12))
     # edges: hold the end values (the derivative there is of the fitted interior)
     d2 = convolve1d(accel[:, :2], coeffs, axis=0, mode="nearest")
@@ -65,72 +90,151 @@ def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarra
     return np.linalg.norm(values[:, 0, 4, :2], axis=1)
 
 
+def first_plan_arrival(path: np.ndarray, r_dock: float, *, samples: int = 4000) -> float:
+    """When a packed plan first comes within ``r_dock`` of its own docking point, s (absolute).
+
+    Sampled densely on ``[0, t_f]`` and refined by linear interpolation; the plan's
+    ``t0 + t_f`` when it never does (it ends on the docking point).
+    """
+    row = np.asarray(path, dtype=np.float64)
+    t0, t_f = float(row[0]), float(row[2])
+    t = np.linspace(0.0, t_f, samples)
+    pos = evaluate_paths(row[None], t, relative=True)[0][0, :, 0]
+    dock = row[3:6][None, :] + row[6:9][None, :] * t[:, None]
+    d = np.linalg.norm(pos - dock, axis=1)
+    inside = np.flatnonzero(d <= r_dock)
+    if not inside.size:
+        return t0 + t_f
+    k = int(inside[0])
+    if k == 0:
+        return t0
+    # linear interpolation of the crossing between samples k−1 and k
+    frac = (d[k - 1] - r_dock) / max(d[k - 1] - d[k], 1e-300)
+    return t0 + float(t[k - 1] + frac * (t[k] - t[k - 1]))
+
+
+def approach_angle(rel_position: np.ndarray, leader_velocity: np.ndarray) -> float:
+    """Angle between the follower's offset at contact and the leader's rear, degrees.
+
+    0° is a docking from straight behind the leader (against its direction of flight),
+    90° from beside, above or below; NaN for a hovering leader.
+    """
+    v = np.asarray(leader_velocity, dtype=np.float64)
+    e = np.asarray(rel_position, dtype=np.float64)
+    nv, ne = float(np.linalg.norm(v)), float(np.linalg.norm(e))
+    if nv < 1e-9 or ne == 0.0 or not math.isfinite(ne):
+        return math.nan
+    return math.degrees(math.acos(max(-1.0, min(1.0, float(-(e @ v)) / (ne * nv)))))
+
+
+END_DOCKED = "docked"
+END_COLLISION = "collision"
+END_TIME_LIMIT = "time limit"
+END_DIVERGED = "diverged"
+
+
 def run_metrics(
     *,
     time: np.ndarray,
+    follower_p: np.ndarray,
     follower_v: np.ndarray,
     follower_a: np.ndarray,
+    ref_p: np.ndarray,
     tilt: np.ndarray,
+    tilt_cmd: np.ndarray,
+    max_tilt: float,
+    control_period: float,
     path_times: np.ndarray,
     paths: np.ndarray,
-    docked: bool,
+    end: str,
     dock_time: float,
-    min_distance: float,
-    contact_speed: float,
+    closest_approach: float,
+    contact_velocity: np.ndarray,
+    contact_offset: np.ndarray,
+    leader_velocity: np.ndarray,
+    jerk_rms: float,
+    r_dock: float,
     replans: int,
     commit_time: float,
-    status: str,
 ) -> dict[str, float | int | bool | str | None]:
-    """The metrics of one mission (SPEC §7); NaN-free: missing values are None.
+    """The metrics of one mission; NaN-free: missing values are None.
 
     Args:
         time: Log times while the run flew, s, (n,).
-        follower_v, follower_a: Flown velocity (m/s) and acceleration (m/s²), (n, 3).
-        tilt: Flown tilt, rad, (n,).
+        follower_p, follower_v, follower_a: Flown position (m), velocity (m/s) and
+            acceleration (m/s²), (n, 3).
+        ref_p: Reference position in force at each row, m, (n, 3).
+        tilt, tilt_cmd: Flown and commanded (clamped) tilt, rad, (n,).
+        max_tilt: The follower's tilt limit, rad.
+        control_period: Time between log rows, s.
         path_times, paths: The follower's plans and when each took effect.
-        docked: Whether the follower docked.
-        dock_time: When, s (NaN if not).
-        min_distance: Closest approach to the docking point, m.
-        contact_speed: Relative speed at docking, m/s (NaN if not docked).
+        end: How the mission ended (``END_*``).
+        dock_time: When the follower reached the docking radius, s (NaN if not).
+        closest_approach: Closest distance to the docking point, m.
+        contact_velocity: Follower − leader velocity at the docking radius, m/s, (3,).
+        contact_offset: Follower − docking point there, m, (3,).
+        leader_velocity: The leader's velocity, m/s, (3,).
+        jerk_rms: RMS of the flown jerk over the flight, m/s³ (exact, from the kernel).
+        r_dock: Docking radius, m.
         replans: Number of re-plans that produced a new path.
         commit_time: When the greedy strategy committed, s (NaN if never).
-        status: How the mission ended.
     """
+    n = len(time)
     snap_flown = flown_snap_xy(time, follower_a)
-    snap_ref = reference_snap_xy(time, path_times, paths)
+    snap_ref = reference_snap_xy(time, path_times, paths) if len(path_times) else np.zeros(n)
+    docked = end == END_DOCKED
+    reached = end in (END_DOCKED, END_COLLISION)
+    err = np.linalg.norm(follower_p - ref_p, axis=1) if n else np.zeros(0)
+    contact = float(np.linalg.norm(contact_velocity)) if reached else math.nan
+    pvf = math.nan
+    if docked and len(paths):
+        # the first plan's own promise: when it reaches the docking radius
+        promised = first_plan_arrival(paths[0], r_dock) - float(path_times[0])
+        pvf = (dock_time - float(path_times[0])) / promised if promised > 0 else math.nan
 
     def opt(x: float) -> float | None:
         return None if not math.isfinite(x) else float(x)
 
+    dt = float(time[1] - time[0]) if n > 1 else 0.0
     return {
+        "end": end,
         "docked": bool(docked),
-        "status": status,
         "time_to_dock": opt(dock_time) if docked else None,
-        "miss_distance": float(min_distance),
-        "contact_speed": opt(contact_speed) if docked else None,
-        "peak_speed": float(np.max(np.linalg.norm(follower_v, axis=1))) if len(time) else 0.0,
-        "peak_accel": float(np.max(np.linalg.norm(follower_a, axis=1))) if len(time) else 0.0,
-        "peak_tilt_deg": math.degrees(float(np.max(tilt))) if len(time) else 0.0,
-        "snap_xy_flown": float(np.mean(snap_flown)) if len(time) else 0.0,
-        "snap_xy_reference": float(np.mean(snap_ref)) if len(time) else 0.0,
+        "plan_vs_flight": opt(pvf),
+        "closest_approach": float(closest_approach),
+        "contact_speed": opt(contact),
+        "approach_angle_deg": opt(approach_angle(contact_offset, leader_velocity)) if reached else None,
+        "tracking_rms": float(np.sqrt(np.mean(err**2))) if n else 0.0,
+        "tracking_max": float(np.max(err)) if n else 0.0,
+        "time_at_tilt_limit": float(np.count_nonzero(tilt_cmd >= max_tilt * (1.0 - 1e-9)) * control_period),
+        "jerk_rms_flown": opt(jerk_rms),
+        "peak_speed": float(np.max(np.linalg.norm(follower_v, axis=1))) if n else 0.0,
+        "peak_accel": float(np.max(np.linalg.norm(follower_a, axis=1))) if n else 0.0,
+        "peak_tilt_deg": math.degrees(float(np.max(tilt))) if n else 0.0,
+        "snap_xy_flown": float(np.mean(snap_flown)) if n else 0.0,
+        "snap_filter_hz": snap_filter_bandwidth(round(dt, 12)) if dt > 0 else None,
+        "snap_xy_reference": float(np.mean(snap_ref)) if n else 0.0,
         "replans": int(replans),
         "commit_time": opt(commit_time),
-        "flight_time": float(time[-1] - time[0]) if len(time) > 1 else 0.0,
+        "flight_time": float(time[-1] - time[0]) if n > 1 else 0.0,
     }
 
 
 METRIC_KEYS = (
-    "docked", "time_to_dock", "miss_distance", "contact_speed", "peak_speed", "peak_accel",
+    "docked", "time_to_dock", "plan_vs_flight", "closest_approach", "contact_speed", "approach_angle_deg",
+    "tracking_rms", "tracking_max", "time_at_tilt_limit", "jerk_rms_flown", "peak_speed", "peak_accel",
     "peak_tilt_deg", "snap_xy_flown", "snap_xy_reference", "replans", "commit_time",
 )
 
 
 def summarise(missions: list[dict]) -> dict[str, float | int | None]:
-    """Success rate and mean/median of every numeric metric over missions."""
+    """Success rate, the count of each ending and mean/median of every numeric metric."""
     out: dict[str, float | int | None] = {"missions": len(missions)}
     if not missions:
         return out
     out["success_rate"] = float(np.mean([m["docked"] for m in missions]))
+    for end in (END_DOCKED, END_COLLISION, END_TIME_LIMIT, END_DIVERGED):
+        out[f"ended_{end.replace(' ', '_')}"] = sum(1 for m in missions if m["end"] == end)
     for key in METRIC_KEYS:
         if key == "docked":
             continue

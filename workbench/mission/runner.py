@@ -1,10 +1,22 @@
-"""The closed-loop docking mission (SPEC §7): estimate → plan → select → fly, batched.
+"""The closed-loop docking mission: estimate → plan → select → fly, batched.
 
-`run_missions` simulates R seeded runs of one scenario together: the flight kernel
-advances every run through one re-planning period at a time, and between periods the
-estimator and the selector work on all runs at once.  A run gives the same numbers
-alone or inside a batch: every source of randomness is a per-run stream derived from
-its seed (`workbench.rng`).
+`run_missions` simulates R seeded runs of one scenario together.  It is a loop over
+re-plan instants that calls four stages (`workbench.stages`): the estimator hands out
+the hypothesis set, the selector plans (through the planner) and picks a path per run,
+and the flight backend flies every run to the next instant.  Any stage can be passed
+in; `default_stages` builds the scenario's own.
+
+The plan is what is flown: a re-plan starts from the reference in force *at the
+re-plan instant* (position, velocity, acceleration), so with the smooth planners the
+reference is continuous across re-plans; when the tracking error exceeds
+``planner.reset_error`` the re-plan starts from the measured state instead (and the
+record says so).  The paper's order-1 planner keeps its own rule: every plan starts
+from the measured position.  A run whose plan reaches its ``t_f`` before contact
+re-plans at the next control step instead of parking on a docking point it has not
+reached.
+
+A run gives the same numbers alone or inside a batch: every source of randomness is
+a per-run stream derived from its seed (`workbench.rng`).
 """
 
 from __future__ import annotations
@@ -17,9 +29,11 @@ import numpy as np
 
 from workbench import GRAVITY
 from workbench.dynamics.vehicle import VehicleParams
-from workbench.estimation.adapter import Estimator, make_estimator
+from workbench.estimation.adapter import make_estimator
 from workbench.mission.flight import (
+    FOLLOWER,
     STATUS_ACTIVE,
+    STATUS_COLLISION,
     STATUS_DIVERGED,
     STATUS_DOCKED,
     STATUS_NONFINITE,
@@ -27,17 +41,21 @@ from workbench.mission.flight import (
     FlightBatch,
     FlightLog,
 )
-from workbench.mission.metrics import run_metrics, summarise
+from workbench.mission.metrics import END_COLLISION, END_DIVERGED, END_DOCKED, END_TIME_LIMIT, run_metrics, summarise
 from workbench.planning import FollowerLimits
+from workbench.planning.planner import DockingPlanner, PlannerSettings
+from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
 from workbench.scenario import Scenario
-from workbench.selection import MODE_COMMITTED, MODE_KEPT, PlannerSettings, ReplanRecord, SelectionSettings, select_paths
+from workbench.selection import MODE_KEPT, ReplanRecord, SelectionSettings, StrategySelector
+from workbench.stages import Estimator, FlightBackend, Planner, SelectionInput, Selector, StartState
 
 END_NAMES = {
     STATUS_ACTIVE: "flying",
-    STATUS_DOCKED: "docked",
-    STATUS_DIVERGED: "diverged",
-    STATUS_NONFINITE: "diverged",
-    STATUS_STOPPED: "time limit",
+    STATUS_DOCKED: END_DOCKED,
+    STATUS_COLLISION: END_COLLISION,
+    STATUS_DIVERGED: END_DIVERGED,
+    STATUS_NONFINITE: END_DIVERGED,
+    STATUS_STOPPED: END_TIME_LIMIT,
 }
 
 
@@ -47,7 +65,7 @@ def follower_vehicle(scenario: Scenario) -> VehicleParams:
     return VehicleParams(
         mass=f.mass, inertia=(f.inertia,) * 3, drag_coefficient=f.k_d, thrust_to_weight=f.thrust_to_weight,
         max_tilt=math.radians(f.max_tilt_deg), max_speed=f.max_speed, motor_tau=f.motor_tau,
-        bias_tau=f.bias_tau,
+        bias_tau=f.bias_tau, drag_model=f.drag_model,
     )
 
 
@@ -68,6 +86,7 @@ def follower_limits(scenario: Scenario) -> FollowerLimits:
         max_accel=min(GRAVITY * math.tan(tilt) / math.cos(tilt) + t_max - GRAVITY, t_max + GRAVITY),
         max_tilt=tilt,
         max_thrust_accel=t_max,
+        max_start_jump=scenario.planner.max_start_jump,
     )
 
 
@@ -75,7 +94,8 @@ def planner_settings(scenario: Scenario) -> PlannerSettings:
     p = scenario.planner
     return PlannerSettings(
         w1=p.w1, w2=p.w2, r_s=p.r_s, q=p.q, docking_offset=p.docking_offset, inside=p.inside,
-        limits=follower_limits(scenario),
+        limits=follower_limits(scenario), order=p.order, c2=p.c2, c3=p.c3, contact_speed=p.contact_speed,
+        weight_auto=p.weight_auto,
     )
 
 
@@ -97,14 +117,14 @@ class MissionBatch:
         log: Flight log (control rate), see `FlightLog`; rows after a run ended are NaN.
         records: One `ReplanRecord` per re-plan instant (batched over runs).
         status: How each run ended (``STATUS_*`` of `workbench.mission.flight`), (R,).
-        dock_time: s, NaN where not docked, (R,).
+        dock_time: s, NaN where the docking radius was not reached, (R,).
         min_distance: Closest approach to the docking point, m, (R,).
-        contact_speed: Relative speed at contact, m/s, NaN where not docked, (R,).
+        contact_speed: Relative speed at the docking radius, m/s, NaN where not reached, (R,).
         commit_time: When greedy committed, s, NaN if never, (R,).
         path_times: Per run, when each flown path took effect, s.
         paths: Per run, the flown paths, (P, PATH_SIZE).
         particles: Per re-plan, a subsample of particles and weights of run 0 (UI).
-        metrics: Per run, the SPEC §7 metrics.
+        metrics: Per run, the mission metrics (`workbench.mission.metrics.run_metrics`).
     """
 
     scenario: Scenario
@@ -135,12 +155,44 @@ class MissionBatch:
 
 
 ProgressFn = Callable[[float], None]
+FlightFactory = Callable[[Scenario, int], FlightBackend]
+
+
+def native_flight(scenario: Scenario, n_runs: int, *, parallel: bool | str = "auto") -> FlightBatch:
+    """The workbench's own 6-DOF flight backend for ``n_runs`` runs of ``scenario``."""
+    m = scenario.mission
+    lead, fol = scenario.leader, scenario.follower
+    total_steps = int(math.ceil(m.time_limit * m.physics_rate - 1e-9))
+    period_steps = int(round(m.replan_period * m.physics_rate))
+    return FlightBatch(
+        np.array(fol.start), np.array(lead.start), np.array(lead.velocity), n_runs=n_runs,
+        follower_velocity=np.array(fol.velocity), follower=follower_vehicle(scenario), leader=leader_vehicle(scenario),
+        docking_offset=np.array(scenario.planner.docking_offset), physics_dt=1.0 / m.physics_rate,
+        control_every=int(round(m.physics_rate / m.control_rate)), leader_mode=lead.model, r_dock=m.r_dock,
+        max_contact_speed=m.max_contact_speed, capacity_steps=min(total_steps, 30_000) + period_steps,
+        parallel=parallel,
+    )
+
+
+def default_stages(
+    scenario: Scenario, seeds: np.ndarray, *, parallel: bool | str = "auto"
+) -> tuple[Estimator, Planner, Selector]:
+    """The scenario's own estimator, planner and selector."""
+    return (
+        make_estimator(scenario, seeds, parallel=parallel),
+        DockingPlanner(planner_settings(scenario)),
+        StrategySelector(selection_settings(scenario), docking_offset=scenario.planner.docking_offset),
+    )
 
 
 def run_missions(
     scenario: Scenario,
     seeds: Sequence[int] | np.ndarray | None = None,
     *,
+    planner: Planner | None = None,
+    estimator: Estimator | None = None,
+    selector: Selector | None = None,
+    flight: FlightFactory | None = None,
     record_particles: int = 0,
     progress: ProgressFn | None = None,
     parallel: bool | str = "auto",
@@ -150,95 +202,197 @@ def run_missions(
     Args:
         scenario: What to fly.
         seeds: One seed per run (default: the scenario's seed alone).
+        planner: The planner stage (default: the scenario's order-1 or smooth planner).
+        estimator: The estimator stage, built for these seeds (default: the scenario's).
+        selector: The selection stage (default: the scenario's strategy).
+        flight: ``flight(scenario, n_runs)`` builds the flight backend (default: the
+            workbench's own 6-DOF model, `native_flight`).
         record_particles: Keep this many particles of run 0 per re-plan (for the UI).
-        progress: Called with the simulated time fraction after each period.
+        progress: Called with the simulated time fraction after each flown segment.
         parallel: Spread runs over cores (results are identical either way).
     """
     seeds = np.atleast_1d(np.asarray([scenario.mission.seed] if seeds is None else seeds, dtype=np.int64))
     r_runs = int(seeds.shape[0])
     m = scenario.mission
-    lead, fol = scenario.leader, scenario.follower
     control_every = int(round(m.physics_rate / m.control_rate))
     period_steps = int(round(m.replan_period * m.physics_rate))
     total_steps = int(math.ceil(m.time_limit * m.physics_rate - 1e-9))
     dt = 1.0 / m.physics_rate
-    flight = FlightBatch(
-        np.array(fol.start), np.array(lead.start), np.array(lead.velocity), n_runs=r_runs,
-        follower_velocity=np.array(fol.velocity), follower=follower_vehicle(scenario), leader=leader_vehicle(scenario),
-        docking_offset=np.array(scenario.planner.docking_offset), physics_dt=dt, control_every=control_every,
-        leader_mode=lead.model, r_dock=m.r_dock, capacity_steps=min(total_steps, 30_000) + period_steps,
-        parallel=parallel,
-    )
-    estimator: Estimator = make_estimator(scenario, seeds, parallel=parallel)
-    planner = planner_settings(scenario)
-    selection = selection_settings(scenario)
+    fb = flight(scenario, r_runs) if flight is not None else native_flight(scenario, r_runs, parallel=parallel)
+    est_d, plan_d, sel_d = (None, None, None)
+    if estimator is None or planner is None or selector is None:
+        est_d, plan_d, sel_d = default_stages(scenario, seeds, parallel=parallel)
+    est: Estimator = estimator if estimator is not None else est_d  # type: ignore[assignment]
+    pln: Planner = planner if planner is not None else plan_d  # type: ignore[assignment]
+    sel: Selector = selector if selector is not None else sel_d  # type: ignore[assignment]
+    order = int(getattr(pln, "order", 1))
+    reset_error = scenario.planner.reset_error
+    r_s = scenario.planner.r_s
+    offset = np.asarray(scenario.planner.docking_offset, dtype=np.float64)
+    replan_at_end = m.replan_at_end
 
     committed = np.zeros(r_runs, dtype=bool)
     commit_time = np.full(r_runs, np.nan)
     path_times: list[list[float]] = [[] for _ in range(r_runs)]
     paths: list[list[np.ndarray]] = [[] for _ in range(r_runs)]
+    has_plan = np.zeros(r_runs, dtype=bool)
+    plan_end = np.full(r_runs, np.iinfo(np.int64).max)  # physics step at which the plan in force ends
     records: list[ReplanRecord] = []
     particles: list[tuple[np.ndarray, np.ndarray]] = []
     approach: np.ndarray | str | None = None
+    period_log_start = 0
 
     step = 0
     first = True
-    while step < total_steps and flight.active.any():
+    while step < total_steps and fb.active.any():
         t = step * dt
-        leader_now = flight.leader_state[:, :6].copy()
+        scheduled = step % period_steps == 0
         if first:
-            estimator.initialise(t, leader_now)
-        hyp = estimator.hypotheses(t)
+            est.initialise(t, fb.leader_state[:, :6].copy())
+        hyp = est.hypotheses(t)
         if first:
-            approach = _approach_per_run(scenario, flight.follower_state[:, :3], hyp.ml)
-        active = flight.active.copy()
-        new_paths, committed_now, record = select_paths(
-            t, flight.follower_state[:, :3].copy(), flight.follower_state[:, 3:6].copy(),
-            hyp.positions, hyp.velocities, hyp.weights, hyp.valid, hyp.n_l, hyp.ml,
-            approach=approach, committed=committed, active=active, first=first,
-            planner=planner, selection=selection, noisy_sample=estimator.first_observation,
+            approach = _approach_per_run(scenario, fb.follower_state[:, :3], hyp.ml)
+        active = fb.active.copy()
+        # between scheduled instants only runs whose plan ended re-plan
+        replan = active if scheduled else active & (plan_end <= step) & replan_at_end
+        start, warm, phase2 = _start_states(
+            fb, t, replan, has_plan, order=order, reset_error=reset_error, r_s=r_s, offset=offset, hyp_ml=hyp.ml,
         )
-        newly = committed_now & ~committed
+        assert approach is not None
+        choice = sel.select(
+            SelectionInput(
+                t=t, start=start, hypotheses=hyp, approach=approach, committed=committed, replan=replan, first=first,
+                noisy_sample=est.first_observation, warm_start=warm, phase2_only=phase2,
+                follower_position=fb.follower_state[:, :3].copy(), follower_velocity=fb.follower_state[:, 3:6].copy(),
+            ),
+            pln,
+        )
+        newly = choice.committed & ~committed
         commit_time[newly] = t
-        committed = committed_now
-        records.append(record)
+        committed = choice.committed
+        records.append(choice.record)
         if record_particles:
-            particles.append(estimator.particle_sample(record_particles))
-        fresh = active & ~np.isnan(new_paths[:, 0])
+            particles.append(est.particle_sample(record_particles))
+        new_paths = choice.paths
+        fresh = replan & ~np.isnan(new_paths[:, 0])
         if fresh.any():
-            flight.set_follower_paths(new_paths[fresh], runs=np.flatnonzero(fresh))
-            for r in np.flatnonzero(fresh):
+            idx = np.flatnonzero(fresh)
+            fb.set_follower_paths(new_paths[fresh], runs=idx)
+            has_plan[idx] = True
+            ends = new_paths[fresh, I_T0] + new_paths[fresh, I_TF]
+            # re-plan at the first control step at or after the plan's end
+            end_steps = np.ceil(ends / dt - 1e-9).astype(np.int64)
+            end_steps = -(-end_steps // control_every) * control_every
+            plan_end[idx] = np.maximum(end_steps, step + control_every)
+            for r in idx:
                 path_times[r].append(t)
                 paths[r].append(new_paths[r].copy())
-        n = min(period_steps, total_steps - step)
-        seg = flight.advance(n)
-        step += n
-        estimator.retire(flight.active)
-        estimator.observe_segment(seg, t_end=step * dt, final_leader=flight.leader_state)
+        next_scheduled = (step // period_steps + 1) * period_steps
+        live_ends = plan_end[fb.active] if replan_at_end else np.zeros(0, dtype=np.int64)
+        next_end = int(live_ends.min()) if live_ends.size else next_scheduled
+        nxt = min(next_scheduled, max(next_end, step + control_every), total_steps)
+        fb.advance(nxt - step)
+        step = nxt
+        est.retire(fb.active)
+        if step % period_steps == 0 or step >= total_steps:
+            # the estimator digests whole periods, as the paper's once-per-iteration model needs
+            seg = FlightLog(fb.log.data[:, period_log_start:])
+            est.observe_segment(seg, t_end=step * dt, final_leader=fb.leader_state)
+            period_log_start = fb.log.data.shape[1]
         first = False
         if progress is not None:
             progress(min(step / total_steps, 1.0))
-    flight.stop(np.flatnonzero(flight.active))
+    fb.stop(np.flatnonzero(fb.active))
+    return _assemble(scenario, seeds, fb, records, commit_time, path_times, paths, particles)
 
-    log = flight.log  # the batch is discarded here, so its buffer needs no copy
-    contact = np.linalg.norm(flight.dock_relvel, axis=1)
+
+def _start_states(
+    fb: FlightBackend,
+    t: float,
+    replan: np.ndarray,
+    has_plan: np.ndarray,
+    *,
+    order: int,
+    reset_error: float,
+    r_s: float,
+    offset: np.ndarray,
+    hyp_ml: np.ndarray,
+) -> tuple[StartState, np.ndarray, np.ndarray]:
+    """Start state, warm start and final-phase flag of each run's new plan at ``t``."""
+    r_runs = fb.n_runs
+    fs = fb.follower_state
+    pos = fs[:, :3].copy()
+    vel = fs[:, 3:6].copy()
+    acc = np.zeros((r_runs, 3))
+    log = fb.log
+    if log.data.shape[1]:
+        last = log.follower_a[:, -1]
+        acc = np.where(np.isfinite(last), last, 0.0)
+    measured = np.ones(r_runs, dtype=bool)
+    warm = np.full((r_runs, 2), np.nan)
+    phase2 = np.zeros(r_runs, dtype=bool)
+    live = np.flatnonzero(has_plan)
+    if live.size:
+        rows = fb.paths[live, FOLLOWER]
+        values, ph = evaluate_paths(rows, np.full((live.size, 1), t), n_deriv=3)
+        ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
+        tau = t - rows[:, I_T0]
+        warm[live, 0] = np.where(ph[:, 0] == 1, rows[:, I_TI] - tau, 0.0)
+        warm[live, 1] = np.where(ph[:, 0] < 3, rows[:, I_TF] - tau, np.nan)
+        # in (or past) its final phase the plan in force has no phase 1 left to re-plan
+        phase2[live] = ph[:, 0] >= 2
+        if order > 1:
+            near = np.linalg.norm(pos[live] - ref_p, axis=1) <= reset_error
+            use = live[near]
+            pos[use], vel[use], acc[use] = ref_p[near], ref_v[near], ref_a[near]
+            measured[use] = False
+    sep = np.linalg.norm(pos - (hyp_ml[:, :3] + offset), axis=1)
+    phase2 |= sep <= r_s
+    phase2 &= replan
+    return StartState(position=pos, velocity=vel, acceleration=acc, measured=measured), warm, phase2
+
+
+def _assemble(
+    scenario: Scenario,
+    seeds: np.ndarray,
+    fb: FlightBackend,
+    records: list[ReplanRecord],
+    commit_time: np.ndarray,
+    path_times: list[list[float]],
+    paths: list[list[np.ndarray]],
+    particles: list[tuple[np.ndarray, np.ndarray]],
+) -> MissionBatch:
+    """The `MissionBatch` and every run's metrics once the flight is over."""
+    from workbench.planning import PATH_SIZE
+
+    log = fb.log  # the backend is discarded here, so its buffer needs no copy
+    relvel = np.asarray(fb.dock_relvel)
+    contact = np.linalg.norm(relvel, axis=1)
+    relpos = getattr(fb, "dock_relpos", np.full((fb.n_runs, 3), np.nan))
+    jerk = np.asarray(fb.jerk_rms)
     batch = MissionBatch(
-        scenario=scenario, seeds=seeds, log=log, records=records, status=flight.status.copy(),
-        dock_time=flight.dock_time.copy(), min_distance=flight.min_distance.copy(), contact_speed=contact,
-        commit_time=commit_time, path_times=[np.array(p) for p in path_times],
-        paths=[np.array(p).reshape(-1, new_paths.shape[1]) for p in paths], particles=particles,
+        scenario=scenario, seeds=seeds, log=log, records=records, status=fb.status.copy(),
+        dock_time=np.asarray(fb.dock_time).copy(), min_distance=np.asarray(fb.min_distance).copy(),
+        contact_speed=contact, commit_time=commit_time, path_times=[np.array(p) for p in path_times],
+        paths=[np.array(p).reshape(-1, PATH_SIZE) for p in paths], particles=particles,
     )
+    m = scenario.mission
+    f = scenario.follower
+    control_period = 1.0 / m.control_rate
     valid = log.valid
-    for r in range(r_runs):
+    lead_v = np.asarray(scenario.leader.velocity, dtype=np.float64)
+    for r in range(fb.n_runs):
         rows = valid[r]
-        n_new = sum(1 for rec in records if rec.mode[r] not in (MODE_KEPT,) and rec.selected[r] >= 0)
+        n_new = sum(1 for rec in records if rec.mode[r] != MODE_KEPT and rec.selected[r] >= 0)
         batch.metrics.append(
             run_metrics(
-                time=log.time[r, rows], follower_v=log.follower_v[r, rows], follower_a=log.follower_a[r, rows],
-                tilt=log.tilt[r, rows], path_times=batch.path_times[r], paths=batch.paths[r],
-                docked=bool(flight.status[r] == STATUS_DOCKED), dock_time=float(flight.dock_time[r]),
-                min_distance=float(flight.min_distance[r]), contact_speed=float(contact[r]),
-                replans=n_new, commit_time=float(commit_time[r]), status=END_NAMES[int(flight.status[r])],
+                time=log.time[r, rows], follower_p=log.follower_p[r, rows], follower_v=log.follower_v[r, rows],
+                follower_a=log.follower_a[r, rows], ref_p=log.ref_p[r, rows], tilt=log.tilt[r, rows],
+                tilt_cmd=log.tilt_cmd[r, rows], max_tilt=math.radians(f.max_tilt_deg), control_period=control_period,
+                path_times=batch.path_times[r], paths=batch.paths[r], end=END_NAMES[int(fb.status[r])],
+                dock_time=float(batch.dock_time[r]), closest_approach=float(batch.min_distance[r]),
+                contact_velocity=relvel[r], contact_offset=np.asarray(relpos)[r], leader_velocity=lead_v,
+                jerk_rms=float(jerk[r]), r_dock=m.r_dock, replans=n_new, commit_time=float(commit_time[r]),
             )
         )
     return batch

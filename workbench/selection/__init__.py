@@ -7,21 +7,27 @@ from workbench.selection.greedy import (
     MODE_NAIVE,
     MODE_NAMES,
     MODE_NONE,
-    PlannerSettings,
+    MODE_MMSE,
+    STRATEGIES,
     ReplanRecord,
     SelectionSettings,
+    StrategySelector,
     select_paths,
 )
+from workbench.planning.planner import PlannerSettings
 
 __all__ = [
     "MODE_COMMITTED",
     "MODE_GREEDY",
     "MODE_KEPT",
+    "MODE_MMSE",
     "MODE_NAIVE",
     "MODE_NAMES",
     "MODE_NONE",
     "PlannerSettings",
     "ReplanRecord",
+    "STRATEGIES",
     "SelectionSettings",
+    "StrategySelector",
     "select_paths",
 ]

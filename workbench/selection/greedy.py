@@ -7,6 +7,7 @@ At each re-plan instant, for every run of a batch:
   optional penalty on the velocity jump at re-plan); after that, *commit*: plan to
   the maximum-likelihood hypothesis L* (re-planned each period unless switched off).
 * ``naive``: always plan to L*.
+* ``mmse``: always plan to the posterior-weighted mean of 𝕃 (certainty equivalence).
 * ``no-replan``: one plan at ``t = 0`` to one noisy sample, never refined.
 
 Candidates that break a follower limit are dropped when asked, unless every
@@ -16,49 +17,29 @@ so), because a follower with no plan at all is worse than one with an aggressive
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from workbench.errors import ParameterError
-from workbench.planning import PATH_SIZE, STATUS_INVALID, FollowerLimits, plan_interception
+from workbench.planning import PATH_SIZE
+from workbench.stages import Planner, Selection, SelectionInput
 
 MODE_NONE = 0
 MODE_GREEDY = 1
 MODE_COMMITTED = 2
 MODE_NAIVE = 3
 MODE_KEPT = 4
-MODE_NAMES = ("none", "greedy", "committed", "naive", "kept")
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """Planner parameters shared by every candidate (SPEC §2).
-
-    Args:
-        w1, w2: Phase time weights (> 0).
-        r_s: Safety radius, m.
-        q: Phase-1 position weight, 1/s².
-        docking_offset: Docking point relative to the leader, m, (3,).
-        inside: ``"direct"`` or ``"exact"`` planning inside R_s.
-        limits: Follower limits for the feasibility outcomes.
-    """
-
-    w1: float
-    w2: float
-    r_s: float
-    q: float = 1.0
-    docking_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    inside: str = "direct"
-    limits: FollowerLimits = FollowerLimits()
-
+MODE_MMSE = 5
+MODE_NAMES = ("none", "greedy", "committed", "naive", "kept", "mmse")
+STRATEGIES = ("greedy", "naive", "mmse", "no-replan")
 
 @dataclass(frozen=True)
 class SelectionSettings:
     """How a path is chosen among candidates (SPEC §4).
 
     Args:
-        strategy: ``"greedy"``, ``"naive"`` or ``"no-replan"``.
+        strategy: ``"greedy"``, ``"naive"``, ``"mmse"`` or ``"no-replan"``.
         c: Weight of ``t_f`` in the cost, 1/s (times m/s^3.5 for the snap term).
         n_min: Commit when n_L falls to this.
         d_thresh: Commit when the follower is this close to L*'s docking point, m.
@@ -76,8 +57,8 @@ class SelectionSettings:
     commit_replan: bool = True
 
     def __post_init__(self) -> None:
-        if self.strategy not in ("greedy", "naive", "no-replan"):
-            raise ParameterError("strategy", self.strategy, "'greedy', 'naive' or 'no-replan'")
+        if self.strategy not in STRATEGIES:
+            raise ParameterError("strategy", self.strategy, "one of " + ", ".join(map(repr, STRATEGIES)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,6 +71,8 @@ class ReplanRecord:
         weights: Hypothesis weights (0 for padding), (R, n).
         candidate: True where a slot holds a candidate, (R, n).
         cost: Selection cost (inf where not a candidate or invalid), (R, n).
+        cost_snap: Its snap term ``‖snap‖₂`` (m/s^3.5), (R, n) (0 where no candidate).
+        cost_time: Its time term ``c·t_f``, (R, n) (0 where no candidate).
         feasible: Candidate breaks no follower limit, (R, n).
         t_f: Candidate docking times (relative to t), s, (R, n).
         paths: Candidate paths, (R, n, PATH_SIZE).
@@ -97,6 +80,10 @@ class ReplanRecord:
         mode: ``MODE_*`` per run, (R,).
         all_infeasible: Every candidate broke a limit (the least costly was flown), (R,).
         n_l: Hypothesis count n_L the estimator reported, (R,).
+        replan: Runs that re-planned at this instant (the others kept their path), (R,).
+        start_measured: The new plan started from the measured state (not the reference), (R,).
+        phase2_only: The new plans flew the final phase alone, (R,).
+        start_position, start_velocity: Where the new plans started, m and m/s, (R, 3).
     """
 
     t: float
@@ -112,72 +99,76 @@ class ReplanRecord:
     mode: np.ndarray
     all_infeasible: np.ndarray
     n_l: np.ndarray
+    cost_snap: np.ndarray
+    cost_time: np.ndarray
+    replan: np.ndarray
+    start_measured: np.ndarray
+    phase2_only: np.ndarray
+    start_position: np.ndarray
+    start_velocity: np.ndarray
 
     def run(self, r: int) -> "ReplanRecord":
         """The record of run ``r`` alone (batch axis kept, length 1)."""
         s = slice(r, r + 1)
-        return ReplanRecord(
-            t=self.t, leaders=self.leaders[s], leader_velocities=self.leader_velocities[s],
-            weights=self.weights[s], candidate=self.candidate[s], cost=self.cost[s],
-            feasible=self.feasible[s], t_f=self.t_f[s], paths=self.paths[s], selected=self.selected[s],
-            mode=self.mode[s], all_infeasible=self.all_infeasible[s], n_l=self.n_l[s],
-        )
+        return ReplanRecord(t=self.t, **{f.name: getattr(self, f.name)[s] for f in fields(self) if f.name != "t"})
+
+
+class StrategySelector:
+    """The built-in strategies (module docstring) as a `workbench.stages.Selector`.
+
+    Args:
+        settings: Strategy, cost weight and commit rule.
+        docking_offset: Docking point relative to the leader, m, (3,) (for the commit distance).
+    """
+
+    def __init__(self, settings: SelectionSettings, *, docking_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+        self.settings = settings
+        self.docking_offset = np.asarray(docking_offset, dtype=np.float64)
+
+    def select(self, inp: SelectionInput, planner: Planner) -> Selection:
+        """Choose the path each run flies until its next re-plan (see `select_paths`)."""
+        return select_paths(inp, planner, self.settings, docking_offset=self.docking_offset)
 
 
 def select_paths(
-    t: float,
-    follower_pos: np.ndarray,
-    follower_vel: np.ndarray,
-    hyp_pos: np.ndarray,
-    hyp_vel: np.ndarray,
-    hyp_weight: np.ndarray,
-    hyp_valid: np.ndarray,
-    n_l: np.ndarray,
-    ml: np.ndarray,
-    *,
-    approach: np.ndarray | str,
-    committed: np.ndarray,
-    active: np.ndarray,
-    first: bool,
-    planner: PlannerSettings,
+    inp: SelectionInput,
+    planner: Planner,
     selection: SelectionSettings,
-    noisy_sample: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, ReplanRecord]:
-    """Choose the path each run flies until the next re-plan.
+    *,
+    docking_offset: np.ndarray,
+) -> Selection:
+    """Choose the path each run flies until its next re-plan.
 
     Args:
-        t: Re-plan time, s.
-        follower_pos, follower_vel: Follower states, m and m/s, (R, 3).
-        hyp_pos, hyp_vel: Hypotheses at time ``t``, (R, n, 3).
-        hyp_weight: Their weights, (R, n).
-        hyp_valid: Which slots hold a hypothesis, (R, n).
-        n_l: The estimator's n_L, (R,).
-        ml: Maximum-likelihood hypothesis [position, velocity] at ``t``, (R, 6).
-        approach: The approach direction per run, (R, 3), or ``"behind"``.
-        committed: Runs that have committed already, (R,).
-        active: Runs still flying; inactive runs keep their path, (R,).
-        first: This is the mission's first plan.
-        planner: Planner parameters.
+        inp: The re-plan instant: start states, hypotheses, which runs re-plan.
+        planner: Plans every candidate of every run in one vectorised call.
         selection: Strategy and cost.
-        noisy_sample: For ``no-replan``: the one noisy leader sample per run, (R, 6).
+        docking_offset: Docking point relative to the leader, m, (3,).
 
     Returns:
-        ``(paths, committed, record)``: new paths (R, PATH_SIZE) with NaN rows where a
-        run keeps its previous path, the updated commit flags, and the record.
+        New paths (R, PATH_SIZE) with NaN rows where a run keeps its previous path, the
+        updated commit flags, and the record.
     """
+    hyp = inp.hypotheses
+    hyp_pos, hyp_vel, hyp_weight, hyp_valid, n_l, ml = (
+        hyp.positions, hyp.velocities, hyp.weights, hyp.valid, hyp.n_l, hyp.ml,
+    )
     r_runs, n, _ = hyp_pos.shape
     strategy = selection.strategy
+    active = inp.replan
+    first = inp.first
     mode = np.full(r_runs, MODE_NONE, dtype=np.int8)
-    committed = committed.copy()
-    off = np.asarray(planner.docking_offset)
-    # candidate sets: either the whole hypothesis set or L* alone in slot 0
+    committed = inp.committed.copy()
+    off = np.asarray(docking_offset, dtype=np.float64)
+    # candidate sets: either the whole hypothesis set or one leader state in slot 0
     cand_pos = hyp_pos.copy()
     cand_vel = hyp_vel.copy()
     cand = hyp_valid & active[:, None]
     single = np.zeros(r_runs, dtype=bool)
     keep = np.zeros(r_runs, dtype=bool)
+    target = ml
     if strategy == "greedy":
-        dist = np.linalg.norm(follower_pos - (ml[:, :3] + off), axis=1)
+        dist = np.linalg.norm(inp.follower_position - (ml[:, :3] + off), axis=1)
         was_committed = committed.copy()
         committed |= active & ((n_l <= selection.n_min) | (dist <= selection.d_thresh))
         single = committed
@@ -187,12 +178,21 @@ def select_paths(
     elif strategy == "naive":
         single = np.ones(r_runs, dtype=bool)
         mode[active] = MODE_NAIVE
+    elif strategy == "mmse":
+        # certainty equivalence: plan to the posterior-weighted mean of the set
+        w = np.where(hyp_valid, hyp_weight, 0.0)
+        total = w.sum(axis=1, keepdims=True)
+        w = np.where(total > 0.0, w / np.where(total > 0.0, total, 1.0), 0.0)
+        target = np.concatenate([(w[:, :, None] * hyp_pos).sum(axis=1), (w[:, :, None] * hyp_vel).sum(axis=1)], axis=1)
+        target = np.where((total > 0.0), target, ml)
+        single = np.ones(r_runs, dtype=bool)
+        mode[active] = MODE_MMSE
     else:  # no-replan
         if first:
-            if noisy_sample is None:
+            if inp.noisy_sample is None:
                 raise ValueError("no-replan needs noisy_sample at the first plan")
             single = np.ones(r_runs, dtype=bool)
-            ml = noisy_sample
+            target = inp.noisy_sample
             mode[active] = MODE_NAIVE
         else:
             keep = active.copy()
@@ -201,30 +201,27 @@ def select_paths(
     if single.any():
         cand_pos[single] = 0.0
         cand_vel[single] = 0.0
-        cand_pos[single, 0] = ml[single, :3]
-        cand_vel[single, 0] = ml[single, 3:]
+        cand_pos[single, 0] = target[single, :3]
+        cand_vel[single, 0] = target[single, 3:]
         cand[single] = False
         cand[single, 0] = active[single]
     cand[keep] = False
 
     # one vectorised planner call for every candidate of every run
-    flat_pos = cand_pos.reshape(-1, 3)
-    flat_vel = cand_vel.reshape(-1, 3)
-    f_pos = np.repeat(follower_pos, n, axis=0)
-    f_vel = np.repeat(follower_vel, n, axis=0)
-    if isinstance(approach, str):
-        appr: np.ndarray | str = approach
-    else:
-        appr = np.repeat(np.asarray(approach, dtype=np.float64), n, axis=0)
-    plan = plan_interception(
-        f_pos, flat_pos, flat_vel, w1=planner.w1, w2=planner.w2, r_s=planner.r_s, q=planner.q,
-        approach=appr, docking_offset=off, follower_velocity=f_vel, inside=planner.inside,
-        limits=planner.limits, t0=t,
+    st = inp.start
+    rep = lambda a: np.repeat(np.asarray(a, dtype=np.float64), n, axis=0)  # noqa: E731
+    appr: np.ndarray | str = inp.approach if isinstance(inp.approach, str) else rep(inp.approach)
+    plan = planner.plan(
+        rep(st.position), rep(st.velocity), rep(st.acceleration), cand_pos.reshape(-1, 3), cand_vel.reshape(-1, 3),
+        approach=appr, t0=inp.t, warm_start=rep(inp.warm_start),
+        phase2_only=np.repeat(inp.phase2_only, n),
     )
-    valid = (plan.status != STATUS_INVALID).reshape(r_runs, n) & cand
+    valid = plan.valid.reshape(r_runs, n) & cand
     feasible = plan.feasible.reshape(r_runs, n) & valid
-    cost = plan.snap_l2 + selection.c * plan.t_f + selection.jump_weight * plan.start_speed_jump
-    cost = np.where(valid, cost.reshape(r_runs, n), np.inf)
+    snap_term = np.where(valid, plan.snap_l2.reshape(r_runs, n), 0.0)
+    time_term = np.where(valid, selection.c * plan.t_f.reshape(r_runs, n), 0.0)
+    jump = plan.start_speed_jump.reshape(r_runs, n)
+    cost = np.where(valid, snap_term + time_term + selection.jump_weight * jump, np.inf)
     any_feasible = feasible.any(axis=1)
     all_infeasible = valid.any(axis=1) & ~any_feasible
     scored = cost
@@ -233,13 +230,17 @@ def select_paths(
     chosen = np.argmin(scored, axis=1)
     has = np.isfinite(scored[np.arange(r_runs), chosen])
     selected = np.where(has, chosen, -1)
+    assert plan.packed is not None
     paths_all = plan.packed.reshape(r_runs, n, PATH_SIZE)
     new_paths = np.full((r_runs, PATH_SIZE), np.nan)
     new_paths[has] = paths_all[np.arange(r_runs)[has], chosen[has]]
     record = ReplanRecord(
-        t=t, leaders=cand_pos, leader_velocities=cand_vel,
+        t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
         candidate=cand, cost=cost, feasible=feasible, t_f=np.where(valid, plan.t_f.reshape(r_runs, n), 0.0),
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
+        cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
+        phase2_only=inp.phase2_only.copy(), start_position=np.asarray(st.position, dtype=np.float64).copy(),
+        start_velocity=np.asarray(st.velocity, dtype=np.float64).copy(),
     )
-    return new_paths, committed, record
+    return Selection(paths=new_paths, committed=committed, record=record)
