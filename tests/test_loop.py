@@ -1,0 +1,187 @@
+"""The mission loop's contracts and honest metrics: stages, endings, exact jerk, drag model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import savgol_coeffs
+
+from workbench.dynamics.vehicle import VehicleParams
+from workbench.mission import run_missions
+from workbench.mission.flight import STATUS_COLLISION, FlightBatch
+from workbench.mission.metrics import approach_angle, first_plan_arrival, snap_filter_bandwidth
+from workbench.planning import INFEASIBLE_START_JUMP, FollowerLimits, plan_interception
+from workbench.scenario import Scenario
+from workbench.selection import MODE_MMSE, SelectionSettings, StrategySelector
+from workbench.stages import Estimator, FlightBackend, Planner, Selection, SelectionInput, Selector
+
+SHORT = ["mission.time_limit=12"]
+
+
+class FarthestSelector:
+    """A user's own strategy: always fly to the hypothesis farthest from the follower."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+        self.inner = StrategySelector(SelectionSettings(strategy="greedy", drop_infeasible=False))
+
+    def select(self, inp: SelectionInput, planner: Planner) -> Selection:
+        self.calls += 1
+        choice = self.inner.select(inp, planner)
+        rec = choice.record
+        dist = np.linalg.norm(rec.leaders - inp.follower_position[:, None, :], axis=2)
+        dist = np.where(rec.candidate, dist, -np.inf)
+        far = np.argmax(dist, axis=1)
+        paths = choice.paths.copy()
+        for r in np.flatnonzero(rec.candidate.any(axis=1)):
+            paths[r] = rec.paths[r, far[r]]
+        return Selection(paths=paths, committed=choice.committed, record=rec)
+
+
+def test_a_user_selector_plugs_into_run_missions_and_its_choice_is_flown() -> None:
+    s = Scenario.load("default").with_overrides(SHORT)
+    mine = FarthestSelector()
+    assert isinstance(mine, Selector)
+    batch = run_missions(s, seeds=[3], selector=mine)
+    assert mine.calls == len(batch.records) > 0
+    rec = batch.records[0]
+    flown = batch.paths[0][0]
+    dist = np.linalg.norm(rec.leaders[0] - s.follower.start, axis=1)
+    far = int(np.argmax(np.where(rec.candidate[0], dist, -np.inf)))
+    np.testing.assert_array_equal(flown, rec.paths[0, far])
+    default = run_missions(s, seeds=[3])
+    assert not np.array_equal(default.paths[0][0], flown)
+
+
+def test_default_stages_satisfy_the_protocols() -> None:
+    from workbench.mission.runner import default_stages, native_flight
+
+    s = Scenario.load("default")
+    est, pln, sel = default_stages(s, np.array([0]))
+    assert isinstance(est, Estimator) and isinstance(pln, Planner) and isinstance(sel, Selector)
+    assert isinstance(native_flight(s, 1), FlightBackend)
+
+
+def test_a_fast_arrival_is_a_collision_not_a_docking() -> None:
+    base = Scenario.load("paper_fig5_ideal")
+    soft = run_missions(base)
+    assert soft.metrics[0]["end"] == "docked"
+    v = soft.metrics[0]["contact_speed"]
+    hard = run_missions(base.set("mission", "max_contact_speed", 0.5 * v))
+    m = hard.metrics[0]
+    assert hard.status[0] == STATUS_COLLISION and m["end"] == "collision" and not m["docked"]
+    assert m["contact_speed"] == pytest.approx(v) and m["time_to_dock"] is None
+    assert m["closest_approach"] <= base.mission.r_dock
+
+
+def test_flown_jerk_is_the_derivative_of_the_flown_acceleration() -> None:
+    # control at the physics rate so every physics step is logged; a motor lag keeps thrust continuous
+    veh = VehicleParams(motor_tau=0.05, drag_coefficient=0.1)
+    fb = FlightBatch([-3.0, -2.0, 10.0], [0.0, 0.0, 10.0], [4.0, 0.0, 0.0], follower=veh, control_every=1,
+                     physics_dt=1 / 500, r_dock=1e-6)
+    plan = plan_interception([-3.0, -2.0, 10.0], np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]),
+                             w1=1.5, w2=1.8, r_s=1.5)
+    fb.set_follower_paths(plan.packed[0])
+    log = fb.advance(1500)
+    a = log.follower_a[0]
+    jerk = log.follower_jerk[0]
+    dt = 1 / 500
+    fd = (a[2:] - a[:-2]) / (2 * dt)
+    mid = jerk[1:-1]
+    # away from the velocity jump at the corner, central differences agree with the exact jerk
+    good = np.linalg.norm(mid, axis=1) < 50
+    err = np.linalg.norm(fd - mid, axis=1)[good]
+    assert np.median(err) < 0.02 * np.median(np.linalg.norm(mid[good], axis=1)) + 1e-3
+    # the kernel's exact integral is the RMS of the same signal
+    rms = math.sqrt(np.mean(np.sum(jerk**2, axis=1)))
+    assert fb.jerk_rms[0] == pytest.approx(rms, rel=0.02)
+
+
+def test_drag_model_feed_forward_removes_the_trailing_error() -> None:
+    def trail(drag_model: float) -> float:
+        veh = VehicleParams(drag_coefficient=0.1, bias_tau=0.0, drag_model=drag_model)
+        fb = FlightBatch([0.0, 0.0, 10.0], [0.0, 50.0, 10.0], [0.0, 0.0, 0.0], follower=veh,
+                         follower_velocity=[4.0, 0.0, 0.0], r_dock=1e-6)
+        from workbench.planning.reference import straight_line_path
+
+        fb.set_follower_paths(straight_line_path([0.0, 0.0, 10.0], [4.0, 0.0, 0.0]))
+        log = fb.advance(3000)
+        return float(np.linalg.norm(log.follower_p[0, -1] - log.ref_p[0, -1]))
+
+    blind, known = trail(0.0), trail(0.1)
+    assert blind > 0.5 and known < 0.05 * blind
+
+
+def test_order1_start_jump_is_an_explicit_outcome() -> None:
+    args = ([-6.0, -6.0, 10.0], np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]))
+    loose = plan_interception(*args, w1=1.5, w2=1.8, r_s=1.5, limits=FollowerLimits())
+    tight = plan_interception(*args, w1=1.5, w2=1.8, r_s=1.5, limits=FollowerLimits(max_start_jump=1.0))
+    assert loose.start_speed_jump[0] > 1.0
+    assert loose.feasibility[0] & INFEASIBLE_START_JUMP == 0
+    assert tight.feasibility[0] & INFEASIBLE_START_JUMP
+    assert "InfeasibleStartJump" in tight.infeasibility_names(0)
+
+
+def test_mmse_plans_to_the_weighted_mean_of_the_set() -> None:
+    s = Scenario.load("default").with_overrides(SHORT + ["mission.strategy=mmse"])
+    batch = run_missions(s, seeds=[1])
+    rec = batch.records[0]
+    assert rec.mode[0] == MODE_MMSE and rec.candidate[0].sum() == 1
+    greedy = run_missions(s.set("mission", "strategy", "greedy"), seeds=[1]).records[0]
+    w = greedy.weights[0] * greedy.candidate[0]
+    mean = (w[:, None] * greedy.leaders[0]).sum(axis=0) / w.sum()
+    np.testing.assert_allclose(rec.leaders[0, 0], mean, atol=1e-9)
+
+
+def test_plans_that_end_before_contact_replan_at_once_or_wait() -> None:
+    s = Scenario.load("paper_fig5_ideal")
+    waits = run_missions(s)
+    period = s.mission.replan_period
+    assert all(abs(r.t / period - round(r.t / period)) < 1e-9 for r in waits.records)
+    eager = run_missions(s.set("mission", "replan_at_end", True).set("mission", "time_limit", 10.0))
+    off_period = [r.t for r in eager.records if abs(r.t / period - round(r.t / period)) > 1e-9]
+    assert off_period, "a plan ended before contact but no re-plan followed"
+    # each off-period re-plan happens at the end of the plan in force
+    for r in eager.records[1:]:
+        if r.t in off_period:
+            prior = [p for p, t in zip(eager.paths[0], eager.path_times[0]) if t < r.t - 1e-9][-1]
+            assert r.t >= prior[0] + prior[2] - 1e-9
+
+
+def test_first_plan_arrival_of_a_straight_final_phase() -> None:
+    # inside R_s the order-1 plan is a straight relative line at √w2
+    plan = plan_interception([-1.0, 0.0, 10.0], np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]),
+                             w1=1.5, w2=1.8, r_s=1.5, t0=2.0)
+    t = first_plan_arrival(plan.packed[0], 0.15)
+    assert t == pytest.approx(2.0 + (1.0 - 0.15) / math.sqrt(1.8), abs=1e-6)
+
+
+def test_approach_angle_is_measured_from_the_leaders_rear() -> None:
+    v = np.array([4.0, 0.0, 0.0])
+    assert approach_angle(np.array([-0.15, 0.0, 0.0]), v) == pytest.approx(0.0)
+    assert approach_angle(np.array([0.0, -0.15, 0.0]), v) == pytest.approx(90.0)
+    assert approach_angle(np.array([0.0, 0.0, -0.15]), v) == pytest.approx(90.0)
+    assert math.isnan(approach_angle(np.array([0.0, 0.0, -0.15]), np.zeros(3)))
+
+
+def test_stated_snap_filter_bandwidth_is_the_half_power_point() -> None:
+    dt = 0.02
+    f = snap_filter_bandwidth(dt)
+    win = max(5, int(round(0.3 / dt)) | 1)
+    h = savgol_coeffs(win, 3, deriv=0, use="conv")
+    gain = abs(np.sum(h * np.exp(-2j * np.pi * f * dt * np.arange(win))))
+    assert gain == pytest.approx(1 / math.sqrt(2), abs=0.01)
+
+
+def test_missions_report_every_documented_key() -> None:
+    batch = run_missions(Scenario.load("default").with_overrides(SHORT), seeds=[0, 1])
+    keys = {"end", "plan_vs_flight", "tracking_rms", "tracking_max", "time_at_tilt_limit", "jerk_rms_flown",
+            "snap_xy_flown", "snap_filter_hz", "snap_xy_reference", "contact_speed", "approach_angle_deg",
+            "closest_approach"}
+    for m in batch.metrics:
+        assert keys <= set(m)
+        assert m["end"] in ("docked", "collision", "time limit", "diverged")
+        assert (m["plan_vs_flight"] is None) == (not m["docked"])
+        assert m["tracking_max"] >= m["tracking_rms"] >= 0
