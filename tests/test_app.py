@@ -233,7 +233,8 @@ def test_plots_metrics_and_verdict_follow_each_run(fresh: Workbench) -> None:
     assert wb.gui_verdict.content.startswith("**Docked** in")
     m = wb.batch.metrics[0]
     assert f"{m['time_to_dock']:.2f} s" in wb.gui_verdict.content
-    for key in ("time to dock", "miss distance", "contact speed", "peak tilt", "snap xy, flown", "re-plans"):
+    for key in ("time to dock", "closest approach", "contact speed", "tracking error", "peak tilt", "snap xy, flown",
+                "re-plans"):
         assert key in wb.gui_metrics.content
     snap = wb.plots["snap"].figure
     names = [tr.name for tr in snap.data]

@@ -800,13 +800,12 @@ def plan_problem(batch: "MissionBatch", *, run: int = 0) -> str | None:
     if sep is not None:
         return (f"R_s = {sc.planner.r_s:g} m is not smaller than the separation at the first plan "
                 f"({sep:.2f} m): the follower starts inside the safety sphere, so there is no two-phase path")
-    if bool(batch.records[0].all_infeasible[run]):
-        speed = float(np.linalg.norm(sc.leader.velocity))
-        msg = "every candidate path breaks a follower limit (speed, acceleration, tilt or thrust)"
-        if speed >= sc.follower.max_speed:
-            msg += (f": the leader at {speed:.1f} m/s is not slower than the follower's "
-                    f"maximum speed {sc.follower.max_speed:g} m/s")
-        return msg
+    speed = float(np.linalg.norm(sc.leader.velocity))
+    if bool(batch.records[0].all_infeasible[run]) and speed >= sc.follower.max_speed:
+        # a path that breaks some limit is still flown and shown; one the follower can
+        # never catch is not a mission
+        return ("every candidate path breaks a follower limit: the leader at "
+                f"{speed:.1f} m/s is not slower than the follower's maximum speed {sc.follower.max_speed:g} m/s")
     return None
 
 

@@ -22,7 +22,7 @@ a per-run stream derived from its seed (`workbench.rng`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import numpy as np
@@ -194,6 +194,7 @@ def run_missions(
     selector: Selector | None = None,
     flight: FlightFactory | None = None,
     record_particles: int = 0,
+    candidate_runs: int | None = None,
     progress: ProgressFn | None = None,
     parallel: bool | str = "auto",
 ) -> MissionBatch:
@@ -208,11 +209,15 @@ def run_missions(
         flight: ``flight(scenario, n_runs)`` builds the flight backend (default: the
             workbench's own 6-DOF model, `native_flight`).
         record_particles: Keep this many particles of run 0 per re-plan (for the UI).
+        candidate_runs: Keep every candidate path in the records for this many leading runs
+            (default: all runs of a batch of up to 8, else run 0 only); the flown paths of
+            every run are always kept.  Candidate paths are most of a record's memory.
         progress: Called with the simulated time fraction after each flown segment.
         parallel: Spread runs over cores (results are identical either way).
     """
     seeds = np.atleast_1d(np.asarray([scenario.mission.seed] if seeds is None else seeds, dtype=np.int64))
     r_runs = int(seeds.shape[0])
+    keep_candidates = (r_runs if r_runs <= 8 else 1) if candidate_runs is None else max(0, int(candidate_runs))
     m = scenario.mission
     control_every = int(round(m.physics_rate / m.control_rate))
     period_steps = int(round(m.replan_period * m.physics_rate))
@@ -270,7 +275,8 @@ def run_missions(
         newly = choice.committed & ~committed
         commit_time[newly] = t
         committed = choice.committed
-        records.append(choice.record)
+        rec = choice.record
+        records.append(rec if keep_candidates >= r_runs else replace(rec, paths=rec.paths[:keep_candidates].copy()))
         if record_particles:
             particles.append(est.particle_sample(record_particles))
         new_paths = choice.paths
