@@ -279,7 +279,7 @@ def test_play_pause_and_scrub(page: Any, wb: Any) -> None:
 def test_metrics_tab_plots_and_paper_literal_path(page: Any, wb: Any) -> None:
     page.get_by_role("tab", name="Metrics").click()
     page.get_by_text("time to dock").first.wait_for(timeout=10000)
-    assert page.get_by_text("miss distance").count() >= 1
+    assert page.get_by_text("closest approach").count() >= 1
     page.screenshot(path=str(ARTIFACTS / "09_metrics_tab.png"))
     page.get_by_role("tab", name="Plots").click()
     page.get_by_text("Tilt and thrust vs limits").first.scroll_into_view_if_needed()

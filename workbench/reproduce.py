@@ -52,6 +52,9 @@ ROW_KEYS = (
     "fig5_docking", "fig5_contact",
     "fig3_smooth", "fig3_jump",
     *(f"literal_cost_{int(d)}m" for d in LITERAL_SEPARATIONS),
+    "pvf_fig5_ideal", "pvf_fig7_replanning", "pvf_contact_limit",
+    *(f"fig8_paired_order{o}_{s}" for o in (1, 3) for s in ("greedy", "mmse", "no-replan")),
+    "fig6_one_start_flown",
 )
 """Every row of the report table, in order."""
 
@@ -193,6 +196,129 @@ def experiment_fig7(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[
             f"within r_dock = {r_dock:g} m. Hypotheses uniform around the true leader (the paper's model).",
             [mu, sd, docked[s], len(seeds)], {"closest_approach": miss[s], "docked": docked[s]}))
     return rows, {"seeds": [int(s) for s in seeds], "closest_approach": miss, "docked": docked}, batches
+
+
+PVF_KEYS = ("first_plan_tf", "time_to_dock", "plan_vs_flight", "tracking_rms", "time_at_tilt_limit",
+            "jerk_rms_flown", "contact_speed")
+"""The plan-vs-flight comparison's metrics (first plan's t_f is added from the records)."""
+
+
+def smooth_variant(scenario: "Scenario") -> "Scenario":
+    """The same scenario flown with the state-aware order-3 planner and a true drag model.
+
+    Only the planner and the controller's drag belief change (the vehicle, leader,
+    estimator, strategy and seeds are the same), so the two are compared pair by pair.
+    """
+    return scenario.with_overrides([
+        "planner.order=3", "planner.c2=0", "planner.c3=1", "planner.contact_speed=0", "planner.weight_auto=true",
+        f"follower.drag_model={scenario.follower.k_d!r}", "mission.replan_at_end=true",
+    ])
+
+
+def _with_first_tf(batch: "MissionBatch") -> list[dict[str, Any]]:
+    """Each run's metrics plus the first plan's t_f (s, relative to its start)."""
+    out = []
+    for r, m in enumerate(batch.metrics):
+        p = batch.paths[r]
+        out.append({**m, "first_plan_tf": float(p[0][2]) if len(p) else None})
+    return out
+
+
+def _paired_row(key: str, figure: str, quantity: str, paper: str, a: list[dict], b: list[dict],
+                keys: Sequence[str], labels: tuple[str, str], note: str) -> Row:
+    """A table row of paired differences ``a − b`` per metric, with their 95 % intervals."""
+    from workbench.stats import paired_metrics
+
+    res = paired_metrics(a, b, keys)
+    ours = "; ".join(f"{k}: {_g(res[k].mean_a)} vs {_g(res[k].mean_b)}, {res[k].text('.3g')}" for k in keys)
+    return Row(key, figure, quantity, paper, ours,
+               note + f" Δ = {labels[0]} − {labels[1]} per seed, mean and Student-t 95 % interval over the seeds "
+               "where both have a value (n).",
+               [v for k in keys for v in (res[k].mean_a, res[k].mean_b, res[k].diff)],
+               {k: res[k].as_dict() for k in keys})
+
+
+def experiment_plan_vs_flight(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[str, "MissionBatch"]]:
+    """Order 1 (the paper's planner) against order 3 on the paper presets: is the plan what is flown?"""
+    from workbench.scenario import Scenario
+
+    rows: list[Row] = []
+    raw: dict[str, Any] = {}
+    batches: dict[str, MissionBatch] = {}
+    for key, preset, run_seeds in (("pvf_fig5_ideal", "paper_fig5_ideal", seeds[:1]),
+                                   ("pvf_fig7_replanning", "paper_fig7_replanning", seeds)):
+        sc = Scenario.load(preset)
+        b1 = _fly(sc, run_seeds)
+        b3 = _fly(smooth_variant(sc), run_seeds)
+        batches[f"{preset}_order1"], batches[f"{preset}_order3"] = b1, b3
+        m1, m3 = _with_first_tf(b1), _with_first_tf(b3)
+        known = preset == "paper_fig5_ideal"
+        rows.append(_paired_row(
+            key, "plan vs flight", f"'{preset}': order 3 vs order 1 — first plan's t_f (s), flown time to dock (s), "
+            "their ratio, tracking RMS (m), time at the tilt limit (s), flown jerk RMS (m/s³), contact speed (m/s)",
+            "–", m3, m1, PVF_KEYS, ("order 3", "order 1"),
+            ("The leader known exactly (one deterministic run)." if known else f"{len(run_seeds)} seeds, the paper's "
+             "hypothesis model.") + " Order 1 is the paper's planner as published (its plan starts with a velocity "
+            "step from hover and its reference waits on the docking point); order 3 starts from the follower's "
+            "velocity and acceleration and re-plans from the reference in force, with the controller's drag model "
+            "set to the truth."))
+        raw[preset] = {"order1": m1, "order3": m3}
+    limit = 0.5
+    fast = {o: sum(1 for m in raw["paper_fig7_replanning"][o] if (m["contact_speed"] or 0.0) > limit)
+            for o in ("order1", "order3")}
+    rows.append(Row(
+        "pvf_contact_limit", "plan vs flight", f"'paper_fig7_replanning': arrivals faster than {limit:g} m/s, "
+        "order 1 vs order 3", "–", f"{fast['order1']} vs {fast['order3']} of {len(seeds)}",
+        "The paper counts any arrival within r_dock; its planner arrives at √w2 ≈ 1.34 m/s relative by design, so "
+        f"the paper presets allow contact up to 1.5 m/s. At the workbench's default limit of {limit:g} m/s these "
+        "arrivals would end as collisions.", [fast["order1"], fast["order3"], len(seeds)], fast))
+    return rows, raw, batches
+
+
+def experiment_fig8_paired(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any]]:
+    """Fig 8 as paired differences over seeds: every strategy against naive, for orders 1 and 3."""
+    from workbench.scenario import Scenario
+
+    base = Scenario.load("paper_fig8_selection")
+    keys = ("snap_xy_flown", "jerk_rms_flown", "time_to_dock", "docked")
+    rows: list[Row] = []
+    raw: dict[str, Any] = {}
+    for order, sc in ((1, base), (3, smooth_variant(base))):
+        flown = {s: _fly(sc, seeds, s).metrics for s in ("naive", "greedy", "mmse", "no-replan")}
+        raw[f"order{order}"] = flown
+        for s in ("greedy", "mmse", "no-replan"):
+            rows.append(_paired_row(
+                f"fig8_paired_order{order}_{s}", "Fig 8", f"order {order}: {s} vs naive — flown |snap_xy| "
+                f"(m/s⁴, {_g(flown[s][0]['snap_filter_hz'] or math.nan)} Hz filter), flown jerk RMS (m/s³), time to "
+                "dock (s), docked rate", f"greedy {PAPER['fig8_snap_greedy']:g} vs naive {PAPER['fig8_snap_naive']:g} "
+                "m/s⁴" if s == "greedy" else "–", flown[s], flown["naive"], keys, (s, "naive"),
+                f"'{base.name}'{'' if order == 1 else ' with the order-3 planner'}, {len(seeds)} paired seeds. The "
+                "paper's claim is that greedy flies smoother than naive: a negative Δ in snap and jerk."))
+    return rows, raw
+
+
+def experiment_fig6_one_start() -> tuple[list[Row], dict[str, Any]]:
+    """Fig 6 flown from one start at the five leader speeds, orders 1 and 3."""
+    from workbench.scenario import Scenario
+
+    scs = [Scenario.load(p) for p in SPEED_PRESETS]
+    base = scs[len(scs) // 2]
+    direction = np.asarray(base.leader.velocity) / np.linalg.norm(base.leader.velocity)
+    speeds = [float(np.linalg.norm(s.leader.velocity)) for s in scs]
+    flown: dict[str, list[float | None]] = {}
+    for label, variant in (("order1", base), ("order3", smooth_variant(base))):
+        flown[label] = []
+        for v in speeds:
+            sc = variant.set("leader", "velocity", (direction * v).tolist())
+            flown[label].append(_fly(sc, np.array([sc.mission.seed])).metrics[0]["time_to_dock"])
+    text = "; ".join(f"{o}: " + ", ".join("–" if x is None else _g(x) for x in flown[o]) + " s" for o in flown)
+    row = Row("fig6_one_start_flown", "Fig 6", f"flown time to dock from one start ('{base.name}') at V = "
+              + ", ".join(f"{v:g}" for v in speeds) + " m/s, order 1 and order 3",
+              "t_f higher for a faster leader", text,
+              "The plan's t_f from one start does not change with V (Galilean invariance); what changes with V is "
+              "what the vehicle must fly: a faster leader needs more tilt to catch, closer to the limits.",
+              [x for o in flown for x in flown[o] if x is not None], {"speeds": speeds, **flown})
+    return [row], {"speeds": speeds, **flown}
 
 
 def _plan_tf(scenario: "Scenario", speed_vector: Sequence[float] | None = None) -> tuple[float, float, float]:
@@ -379,7 +505,8 @@ def reproduce(
 
     Args:
         out_dir: Output folder (created if needed).
-        seeds: Seeds per statistical experiment (Figs 7 and 8), ≥ 1.
+        seeds: Seeds per statistical experiment (Figs 7 and 8), ≥ 1; the paired Fig 8
+            comparison uses at least 20.
         progress: Called with (fraction done, what is running).
         browser_path: Chrome/Chromium for the PNG/SVG figures (see `workbench.export.find_browser`).
         images: Also write PNG and SVG of each figure.
@@ -416,7 +543,13 @@ def reproduce(
     rows3, raw3, study = experiment_fig3()
     say(5 / steps, "corrected vs paper-literal cost")
     rows_l, raw_l = experiment_literal()
-    rows = rows8 + rows7 + rows6 + rows5 + rows3 + rows_l
+    say(5.3 / steps, "plan vs flight: order 1 against order 3")
+    rows_pvf, raw_pvf, _ = experiment_plan_vs_flight(seed_list)
+    say(5.6 / steps, "Fig 8 paired over seeds, both orders, every strategy")
+    paired_seeds = np.arange(max(seeds, 20), dtype=np.int64)
+    rows_8p, raw_8p = experiment_fig8_paired(paired_seeds)
+    rows_6s, raw_6s = experiment_fig6_one_start()
+    rows = rows8 + rows7 + rows6 + rows5 + rows3 + rows_l + rows_pvf + rows_8p + rows_6s
 
     say(6 / steps, "figures")
     literal_j = [c["j_literal"] for c in raw_l["cases"]]
@@ -459,7 +592,8 @@ def reproduce(
         **meta,
         "paper": PAPER,
         "rows": [asdict(r) for r in rows],
-        "experiments": {"fig8": raw8, "fig7": raw7, "fig6": raw6, "fig5": raw5, "fig3": raw3, "literal": raw_l},
+        "experiments": {"fig8": raw8, "fig7": raw7, "fig6": raw6, "fig5": raw5, "fig3": raw3, "literal": raw_l,
+                        "plan_vs_flight": raw_pvf, "fig8_paired": raw_8p, "fig6_one_start": raw_6s},
         "figures": written,
         "image_error": image_error,
     }
