@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
+from workbench._data import package_dir
 from workbench.figures import FIGURE_TITLES, mission_figures
 
 if TYPE_CHECKING:
@@ -40,8 +41,8 @@ if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
     from workbench.scenario import Scenario
 
-STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
-"""The project's own web assets (the report page)."""
+STATIC_DIR = package_dir("static")
+"""The project's own web assets (the report page; package data, the repository's ``static/`` links here)."""
 STATIC_FILES = ("index.html", "viewer.js", "viewer.css")
 VIEWER_DIR = "viser-client"
 RECORDING = "mission.viser"

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
+from workbench._data import package_dir
 from workbench.errors import ParameterError
 
 
@@ -352,7 +353,8 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")
 
 
-PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
+PRESET_DIR = package_dir("presets")
+"""The shipped presets (package data; the repository's ``presets/`` links here)."""
 
 
 def resolve_preset(path: str | Path) -> Path:
