@@ -12,4 +12,6 @@ GRAVITY = 9.81
 
 from workbench import _numba_cache
 
-_numba_cache.check()  # drop numba caches compiled from older sources (never raises)
+# Before any kernel is decorated: numba's cache for the package's kernels is stamped with a
+# digest of all of its sources, so an edit anywhere recompiles (nothing is deleted).
+_numba_cache.register()

@@ -1,31 +1,33 @@
-"""Guard against stale numba caches (run once from ``workbench/__init__.py``).
+"""numba's on-disk cache for the workbench's kernels, stamped with a digest of the whole package.
 
-numba's ``cache=True`` re-validates a compiled kernel only against the modification
-time and size of the kernel's *own* source file.  The workbench's kernels inline helpers
-and freeze global constants (e.g. packed-parameter indices) from other modules, so after
-editing, say, `workbench.control.attitude`, `workbench.mission.flight`'s cached kernel
-would keep running the old code.
+numba's ``cache=True`` re-validates a compiled kernel only against its *own* source file,
+but the workbench's kernels inline helpers and freeze global constants (packed-parameter
+indices) from other modules: after an edit of, say, `workbench.control.attitude`, the
+cached flight kernel would keep running the old code.
 
-`check` hashes the bytes of every ``workbench/**/*.py`` (blake2b; a few ms) and compares
-the digest with a stamp file, ``workbench/__pycache__/numba_source.stamp``.  When they
-differ it deletes every ``*.nbi``/``*.nbc`` in the package's numba cache directories
-(in-tree ``__pycache__``, and the ``NUMBA_CACHE_DIR`` and user-wide locations numba falls
-back to) and writes the new stamp, so the kernels recompile once on first use.  It never
-raises: on a read-only install or any other error it silently does nothing.
+`register` puts cache locators at the front of numba's list that apply only to functions
+whose source file lies under the package folder.  They keep numba's own folders (the
+``NUMBA_CACHE_DIR`` folder when that is set, else the ``__pycache__`` beside the source,
+else numba's user-wide cache) but stamp every index with a digest of all
+``workbench/**/*.py`` instead of the one file.  numba treats an index whose stamp differs
+as empty and overwrites it with the next compile, so an edit anywhere in the package
+recompiles the kernels once, and nothing is ever deleted.  Functions outside the package
+(the user's own) keep numba's default behaviour.
 """
 
 from __future__ import annotations
 
+import functools
 import os
+from typing import Any
 
 try:  # the C module directly: hashlib's import pulls in OpenSSL (~2.5 ms)
     from _blake2 import blake2b
 except ImportError:  # pragma: no cover - other Python builds
     from hashlib import blake2b
 
-_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
-STAMP_NAME = "numba_source.stamp"
-_CACHE_SUFFIXES = (".nbi", ".nbc")
+PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
+"""The installed ``workbench`` package folder."""
 
 
 def _source_files(root: str) -> list[str]:
@@ -36,17 +38,20 @@ def _source_files(root: str) -> list[str]:
     return out
 
 
-def source_digest(root: str = _PACKAGE_DIR) -> tuple[str, list[str]]:
-    """Hex digest of all ``*.py`` under ``root`` (names and bytes) and the package dirs seen.
+@functools.lru_cache(maxsize=None)
+def source_digest(root: str = PACKAGE_DIR) -> str:
+    """Hex digest of the names and bytes of every ``*.py`` under ``root``.
+
+    Computed once per process and root: the kernels a process compiles come from the
+    sources it imported, so a later edit must not change the stamp it writes.
 
     Args:
-        root: Package directory.
+        root: Package folder.
 
     Returns:
-        ``(digest, sorted list of directories holding source files)``.
+        32 hex digits (blake2b-128).
     """
     h = blake2b(digest_size=16)
-    dirs: set[str] = set()
     for path in _source_files(root):
         rel = os.path.relpath(path, root)
         try:
@@ -57,77 +62,53 @@ def source_digest(root: str = _PACKAGE_DIR) -> tuple[str, list[str]]:
         h.update(rel.encode("utf-8", "surrogateescape"))
         h.update(len(data).to_bytes(8, "little"))
         h.update(data)
-        dirs.add(os.path.dirname(path))
-    return h.hexdigest(), sorted(dirs)
+    return h.hexdigest()
 
 
-def _numba_cache_dirs(src_dir: str) -> list[str]:
-    """Directories where numba may keep cache files for sources in ``src_dir``.
-
-    Mirrors numba's locators: in-tree ``__pycache__``; ``$NUMBA_CACHE_DIR/<dir>_<sha1>``;
-    the user-wide ``~/.cache/numba/<dir>_<sha1>`` used when the tree is not writable.
-    """
-    import hashlib  # only when clearing
-
-    out = [os.path.join(src_dir, "__pycache__")]
-    sub = "_".join([os.path.split(src_dir)[-1], hashlib.sha1(src_dir.encode()).hexdigest()])
-    user = os.environ.get("NUMBA_CACHE_DIR")
-    if user:
-        out.append(os.path.join(user, sub))
-    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    out.append(os.path.join(xdg, "numba", sub))
-    return out
+def _inside(path: str, root: str) -> bool:
+    try:
+        return os.path.commonpath([os.path.abspath(path), root]) == root
+    except ValueError:  # different drives
+        return False
 
 
-def _clear(dirs: list[str]) -> int:
-    n = 0
-    for d in dirs:
-        for cache_dir in _numba_cache_dirs(d):
-            try:
-                names = os.listdir(cache_dir)
-            except OSError:
-                continue
-            for name in names:
-                if name.endswith(_CACHE_SUFFIXES):
-                    try:
-                        os.remove(os.path.join(cache_dir, name))
-                        n += 1
-                    except OSError:
-                        pass
-    return n
+def _numba(name: str) -> Any:
+    """A class of ``numba.core.caching`` (numba < 0.61 spells the names with a leading ``_``)."""
+    from numba.core import caching
+
+    return getattr(caching, name, None) or getattr(caching, "_" + name)
 
 
-def check(root: str = _PACKAGE_DIR) -> bool:
-    """Clear the numba cache if any source changed since the last stamp.
+def _locators_for(root: str) -> list[type]:
+    """numba cache locators that serve only sources under ``root``, stamped by its digest."""
+
+    class _PackageStamp:
+        _package_root = root
+
+        def get_source_stamp(self) -> Any:
+            return ("workbench-package-digest", source_digest(self._package_root))
+
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> Any:
+            if not _inside(py_file, cls._package_root):
+                return None
+            return super().from_function(py_func, py_file)  # type: ignore[misc]
+
+    bases = [_numba(n) for n in ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")]
+    return [type(f"Package{base.__name__}", (_PackageStamp, base), {}) for base in bases]
+
+
+def register(root: str = PACKAGE_DIR) -> None:
+    """Make numba stamp the cache of every kernel under ``root`` with the package digest.
+
+    Idempotent.  Must run before the kernels are decorated (numba picks a function's
+    locator when ``@njit(cache=True)`` runs); ``workbench/__init__.py`` calls it.
 
     Args:
-        root: Package directory (default: this package).
-
-    Returns:
-        True if the sources changed (cache cleared, stamp rewritten as far as possible).
-        Never raises.
+        root: Package folder (default: the ``workbench`` package).
     """
-    try:
-        digest, dirs = source_digest(root)
-        stamp = os.path.join(root, "__pycache__", STAMP_NAME)
-        try:
-            with open(stamp, encoding="ascii") as fh:
-                if fh.read().strip() == digest:
-                    return False
-        except (OSError, ValueError):
-            pass
-        _clear(dirs)
-        tmp = f"{stamp}.{os.getpid()}.tmp"
-        try:
-            os.makedirs(os.path.dirname(stamp), exist_ok=True)
-            with open(tmp, "w", encoding="ascii") as fh:
-                fh.write(digest + "\n")
-            os.replace(tmp, stamp)  # atomic: a concurrent import never reads half a stamp
-        except OSError:
-            try:
-                os.remove(tmp)
-            except OSError:
-                pass
-        return True
-    except Exception:  # noqa: BLE001 - an import-time guard must never break the import
-        return False
+    root = os.path.abspath(root)
+    classes = _numba("CacheImpl")._locator_classes
+    if any(getattr(c, "_package_root", None) == root for c in classes):
+        return
+    classes[:0] = _locators_for(root)
