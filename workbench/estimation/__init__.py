@@ -12,7 +12,7 @@ a run gives identical numbers alone or inside a batch.
 
 from workbench.estimation.hypotheses import (
     ParticleEstimator,
-    Hypotheses,
+    HypothesisSet,
     HypothesisParams,
     hypothesis_set,
     select_hypotheses,
@@ -30,7 +30,7 @@ from workbench.estimation.particle_filter import SIGMA_FLOOR, FilterParams, Part
 __all__ = [
     "ParticleEstimator",
     "FilterParams",
-    "Hypotheses",
+    "HypothesisSet",
     "HypothesisParams",
     "PaperModel",
     "PaperModelParams",

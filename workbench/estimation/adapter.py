@@ -3,12 +3,13 @@
 The runner only needs four things per re-plan period: start from the truth at
 ``t = 0`` (through the sensor), digest the sensor readings of the period just flown,
 hand out the hypothesis set 𝕃 at the re-plan time, and (for the UI) a particle
-sample.  `Estimator` does that for the three kinds:
+sample (the `workbench.stages.Estimator` contract).  One class per kind, on a shared
+`SensorEstimator` base that owns the sensor:
 
-* ``exact`` — chosen automatically when both noise σ are 0 (the paper's ideal case,
+* `ExactEstimator` — chosen automatically when both noise σ are 0 (the paper's ideal case,
   Fig 5/6): the single hypothesis is the true leader state;
-* ``filter`` — the bootstrap particle filter fed with noisy observations;
-* ``paper`` — the paper's evaluation model, shrunk once per re-plan period.
+* `FilterEstimator` — the bootstrap particle filter fed with noisy observations;
+* `PaperEstimator` — the paper's evaluation model, shrunk once per re-plan period.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.estimation.hypotheses import HypothesisParams, hypothesis_set as top_hypotheses
+from workbench.estimation.hypotheses import HypothesisParams, ParticleEstimator
+from workbench.estimation.hypotheses import hypothesis_set as top_hypotheses
 from workbench.estimation.observations import observe, observation_times, rng_states
 from workbench.estimation.paper_model import PaperModel, PaperModelParams
 from workbench.estimation.particle_filter import FilterParams, ParticleFilter
@@ -49,16 +51,23 @@ class Hypotheses:
     ml: np.ndarray
 
 
-class Estimator:
-    """Sensor + estimator for R runs of one scenario (see module docstring).
+class SensorEstimator:
+    """The sensor and what every estimator kind shares (R runs of one scenario).
+
+    Subclasses implement `_start`, `_digest` and `_hypothesis_set`; this class owns the
+    sensor streams, the truth, the bookkeeping of ended runs and the propagation of the
+    set to the re-plan time.
 
     Args:
         scenario: Supplies the estimator and sensor settings and the leader's line.
         seeds: One seed per run.
-        parallel: Spread the filter's runs over numba threads.
     """
 
-    def __init__(self, scenario: "Scenario", seeds: np.ndarray, *, parallel: bool = False) -> None:
+    kind = "base"
+    uses_observations = False
+    """Whether `_digest` reads the sensor's observations (else none are drawn)."""
+
+    def __init__(self, scenario: "Scenario", seeds: np.ndarray) -> None:
         e = scenario.estimator
         self.n_runs = int(len(seeds))
         self.sigma_pos = e.noise
@@ -66,29 +75,29 @@ class Estimator:
         self.rate = e.sensor_rate
         self.n_l_max = e.n_l_max
         self.share = e.weight_share
-        self.kind = "exact" if (e.noise == 0.0 and e.noise_velocity == 0.0) else e.kind
         self.leader_start = np.tile(np.asarray(scenario.leader.start, dtype=np.float64), (self.n_runs, 1))
         self.leader_velocity = np.tile(np.asarray(scenario.leader.velocity, dtype=np.float64), (self.n_runs, 1))
         self.kinematic = scenario.leader.model == "kinematic"
         self.sensor_rng = rng_states(seeds, STREAM_SENSOR)
-        est_rng = rng_states(seeds, STREAM_ESTIMATOR)
-        self.filter: ParticleFilter | None = None
-        self.paper: PaperModel | None = None
-        if self.kind == "filter":
-            self.filter = ParticleFilter(
-                FilterParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity),
-                est_rng, parallel=bool(parallel),
-            )
-        elif self.kind == "paper":
-            self.paper = PaperModel(
-                PaperModelParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity), est_rng
-            )
+        self.estimator_rng = rng_states(seeds, STREAM_ESTIMATOR)
         self._hyp_params = HypothesisParams(share=e.weight_share, n_l_max=e.n_l_max)
         self.first_observation: np.ndarray | None = None
         self._truth = np.zeros((self.n_runs, 6))
         self._alive = np.arange(self.n_runs)  # runs the estimator still tracks
+        self._sensor_alive = self.sensor_rng  # the alive runs' streams, advanced in place
         self._t_est = 0.0  # time the estimator's positions refer to, s
         self._t_seen = 0.0  # last sensor instant digested, s
+
+    # -- what each kind supplies -------------------------------------------------------
+    def _start(self, obs: np.ndarray, truth: np.ndarray) -> None:
+        """Start from the first observation (R, 6) (or, for a simulated sensor, the truth)."""
+
+    def _digest(self, obs: np.ndarray | None, t_last: float, t_end: float) -> None:
+        """Digest the alive runs' observations (K instants up to ``t_last``) of a period ending at ``t_end``."""
+
+    def _particles(self) -> ParticleEstimator | None:
+        """The particle estimator behind the set, or None."""
+        return None
 
     # -- the runner's interface --------------------------------------------------------
     def initialise(self, t: float, truth: np.ndarray) -> None:
@@ -98,10 +107,7 @@ class Estimator:
         self.first_observation = obs
         self._truth = truth.copy()
         self._t_est = self._t_seen = float(t)
-        if self.filter is not None:
-            self.filter.initialise(obs)
-        elif self.paper is not None:
-            self.paper.initialise(truth)
+        self._start(obs, truth)
 
     def observe_segment(self, log: "FlightLog", *, t_end: float, final_leader: np.ndarray) -> None:
         """Digest the sensor readings of a flown period (instants in (last, t_end]).
@@ -113,20 +119,18 @@ class Estimator:
         """
         times = observation_times(self._t_seen, t_end, self.rate)
         truth_end = np.asarray(final_leader[:, :6], dtype=np.float64)
-        alive = self._alive
-        if times.size:
+        obs = None
+        t_last = self._t_seen
+        if times.size and self.uses_observations:
             pos, vel = self._true_leader(log, times, truth_end, t_end)
-            if self.filter is not None:
-                obs = observe(pos[alive], vel[alive], self._sensor_rng_alive(),
-                              sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)
-                self.filter.update(obs, 1.0 / self.rate)
-                self._t_est = float(times[-1])
+            alive = self._alive
+            obs = observe(pos[alive], vel[alive], self._sensor_alive,
+                          sigma_pos=self.sigma_pos, sigma_vel=self.sigma_vel)
+            t_last = float(times[-1])
+        if times.size:
             self._t_seen = float(times[-1])
         self._truth = truth_end.copy()
-        if self.paper is not None:
-            # the paper's simulated sensor converges once per planning iteration
-            self.paper.update(self._truth[alive], t_end - self._t_est)
-            self._t_est = t_end
+        self._digest(obs, t_last, t_end)
 
     def retire(self, active: np.ndarray) -> None:
         """Stop estimating for runs that ended (``active`` (R,) is False for them).
@@ -137,30 +141,18 @@ class Estimator:
         keep = np.flatnonzero(active[self._alive])
         if keep.size == self._alive.size or keep.size > 0.5 * self._alive.size or keep.size == 0:
             return
-        est = self.filter if self.filter is not None else self.paper
+        est = self._particles()
         if est is not None:
-            est.keep_runs(keep)
+            est.keep_runs(keep)  # type: ignore[attr-defined]
         # the sensor streams of the kept runs carry on where they were
-        self.sensor_rng[self._alive[keep]] = self._sensor_rng_alive()[keep]
+        self.sensor_rng[self._alive] = self._sensor_alive
         self._alive = self._alive[keep]
-        self._sensor_alive = None
-
-    def _sensor_rng_alive(self) -> np.ndarray:
-        """The alive runs' sensor streams, one contiguous array advanced in place."""
-        if getattr(self, "_sensor_alive", None) is None or self._sensor_alive.shape[0] != self._alive.size:
-            self._sensor_alive = np.ascontiguousarray(self.sensor_rng[self._alive])
-        return self._sensor_alive
+        self._sensor_alive = np.ascontiguousarray(self.sensor_rng[self._alive])
 
     def hypotheses(self, t: float) -> Hypotheses:
         """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time)."""
-        if self.kind == "exact":
-            truth = self._truth
-            return Hypotheses(
-                positions=truth[:, None, :3].copy(), velocities=truth[:, None, 3:].copy(),
-                weights=np.ones((self.n_runs, 1)), valid=np.ones((self.n_runs, 1), dtype=bool),
-                n_l=np.ones(self.n_runs, dtype=np.int64), ml=truth.copy(),
-            )
-        est = self.filter if self.filter is not None else self.paper
+        est = self._particles()
+        assert est is not None
         hs = top_hypotheses(est, self._hyp_params)
         dt = t - self._t_est
         alive = self._alive
@@ -187,16 +179,12 @@ class Estimator:
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Up to ``k`` particles of run 0 at the estimator's time: positions (k, 3), weights (k,)."""
-        if self.kind == "exact":
-            return self._truth[:1, :3].copy(), np.ones(1)
-        if self._alive.size == 0 or self._alive[0] != 0:
+        est = self._particles()
+        if est is None or self._alive.size == 0 or self._alive[0] != 0:
             return np.zeros((0, 3)), np.zeros(0)  # run 0 has ended and is no longer tracked
-        est = self.filter if self.filter is not None else self.paper
-        parts = np.asarray(est.particles[0])
-        w = np.asarray(est.weights[0])
-        if hasattr(est, "count"):
-            n = int(np.asarray(est.count)[0])
-            parts, w = parts[:n], w[:n]
+        n = int(np.asarray(est.count)[0])
+        parts = np.asarray(est.particles[0])[:n]
+        w = np.asarray(est.weights[0])[:n]
         step = max(1, len(parts) // k)
         sel = slice(0, step * k, step)
         ws = w[sel]
@@ -230,7 +218,86 @@ class Estimator:
         return pos, vel
 
 
-def make_estimator(scenario: "Scenario", seeds: np.ndarray, *, parallel: bool | str = "auto") -> Estimator:
-    """An `Estimator` for R runs (threads only pay off for larger batches)."""
+class ExactEstimator(SensorEstimator):
+    """Both noise σ are 0 (the paper's ideal case, Figs 5 and 6): the one hypothesis is the truth."""
+
+    kind = "exact"
+
+    def hypotheses(self, t: float) -> Hypotheses:
+        truth = self._truth
+        return Hypotheses(
+            positions=truth[:, None, :3].copy(), velocities=truth[:, None, 3:].copy(),
+            weights=np.ones((self.n_runs, 1)), valid=np.ones((self.n_runs, 1), dtype=bool),
+            n_l=np.ones(self.n_runs, dtype=np.int64), ml=truth.copy(),
+        )
+
+    def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        return self._truth[:1, :3].copy(), np.ones(1)
+
+
+class FilterEstimator(SensorEstimator):
+    """The bootstrap particle filter fed with the noisy observations.
+
+    Args:
+        scenario, seeds: As `SensorEstimator`.
+        parallel: Spread the filter's runs over numba threads.
+    """
+
+    kind = "filter"
+    uses_observations = True
+
+    def __init__(self, scenario: "Scenario", seeds: np.ndarray, *, parallel: bool = False) -> None:
+        super().__init__(scenario, seeds)
+        e = scenario.estimator
+        self.filter = ParticleFilter(
+            FilterParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity),
+            self.estimator_rng, parallel=bool(parallel),
+        )
+
+    def _particles(self) -> ParticleEstimator:
+        return self.filter
+
+    def _start(self, obs: np.ndarray, truth: np.ndarray) -> None:
+        self.filter.initialise(obs)
+
+    def _digest(self, obs: np.ndarray | None, t_last: float, t_end: float) -> None:
+        if obs is not None:
+            self.filter.update(obs, 1.0 / self.rate)
+            self._t_est = t_last
+
+
+class PaperEstimator(SensorEstimator):
+    """The paper's evaluation model: a uniform set around the truth, shrunk once per period."""
+
+    kind = "paper"
+
+    def __init__(self, scenario: "Scenario", seeds: np.ndarray) -> None:
+        super().__init__(scenario, seeds)
+        e = scenario.estimator
+        self.paper = PaperModel(
+            PaperModelParams(n_particles=e.particles, sigma_pos=e.noise, sigma_vel=e.noise_velocity),
+            self.estimator_rng,
+        )
+
+    def _particles(self) -> ParticleEstimator:
+        return self.paper
+
+    def _start(self, obs: np.ndarray, truth: np.ndarray) -> None:
+        self.paper.initialise(truth)
+
+    def _digest(self, obs: np.ndarray | None, t_last: float, t_end: float) -> None:
+        # the paper's simulated sensor converges once per planning iteration
+        self.paper.update(self._truth[self._alive], t_end - self._t_est)
+        self._t_est = t_end
+
+
+def make_estimator(scenario: "Scenario", seeds: np.ndarray, *, parallel: bool | str = "auto") -> SensorEstimator:
+    """The scenario's estimator for R runs (threads only pay off for larger batches)."""
+    e = scenario.estimator
+    seeds = np.asarray(seeds)
+    if e.noise == 0.0 and e.noise_velocity == 0.0:
+        return ExactEstimator(scenario, seeds)
+    if e.kind == "paper":
+        return PaperEstimator(scenario, seeds)
     par = (len(seeds) >= 16) if parallel == "auto" else bool(parallel)
-    return Estimator(scenario, np.asarray(seeds), parallel=par)
+    return FilterEstimator(scenario, seeds, parallel=par)

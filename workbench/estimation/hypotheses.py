@@ -45,7 +45,7 @@ from numba import njit
 
 from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite
 
-__all__ = ["ParticleEstimator", "HypothesisParams", "Hypotheses", "hypothesis_set", "select_hypotheses"]
+__all__ = ["ParticleEstimator", "HypothesisParams", "HypothesisSet", "hypothesis_set", "select_hypotheses"]
 
 _CELL_LIMIT = (1 << 20) - 1  # cell indices are clamped to ±this (21 bits each in the key)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -68,6 +68,10 @@ class ParticleEstimator(Protocol):
     def count(self) -> np.ndarray: ...  # (R,)
 
     def max_likelihood(self) -> np.ndarray: ...  # (R, 6)
+
+    def hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Internal arrays ``(particles (R, 6, N), weights (R, N), count (R,), ML (R, 6))``, no copies."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -98,7 +102,7 @@ class HypothesisParams:
 
 
 @dataclass(frozen=True, eq=False)
-class Hypotheses:
+class HypothesisSet:
     """The set 𝕃 for ``R`` runs, in ``n_l_max`` fixed slots (best first).
 
     Args:
@@ -288,7 +292,7 @@ def select_hypotheses(
     n_l_max: int = 50,
     resolution: float = 0.0,
     horizon: float = 2.0,
-) -> Hypotheses:
+) -> HypothesisSet:
     """Build 𝕃 from any weighted particle set.
 
     Args:
@@ -302,7 +306,7 @@ def select_hypotheses(
         horizon: Look-ahead of the merging cells, s.
 
     Returns:
-        The `Hypotheses`.
+        The `HypothesisSet`.
     """
     prm = HypothesisParams(share=share, n_l_max=n_l_max, resolution=resolution, horizon=horizon)
     resolution = float(resolution)
@@ -328,7 +332,7 @@ def select_hypotheses(
 
 
 def _select(soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, ml: np.ndarray, share: float, n_l_max: int,
-            resolution: float, horizon: float) -> Hypotheses:
+            resolution: float, horizon: float) -> HypothesisSet:
     """Run the kernel on checked inputs: particles ``(R, 6, N)``, weights ``(R, N)``."""
     n_runs = soa.shape[0]
     pos = np.empty((n_runs, n_l_max, 3))
@@ -337,10 +341,10 @@ def _select(soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, ml: np.ndarray, sha
     valid = np.empty((n_runs, n_l_max), dtype=np.bool_)
     n_l = np.empty(n_runs, dtype=np.int64)
     _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, pos, vel, wout, valid, n_l)
-    return Hypotheses(pos, vel, wout, valid, n_l, ml[:, :3].copy(), ml[:, 3:].copy())
+    return HypothesisSet(pos, vel, wout, valid, n_l, ml[:, :3].copy(), ml[:, 3:].copy())
 
 
-def hypothesis_set(estimator: ParticleEstimator, params: HypothesisParams | None = None) -> Hypotheses:
+def hypothesis_set(estimator: ParticleEstimator, params: HypothesisParams | None = None) -> HypothesisSet:
     """𝕃 of a `ParticleFilter` or `PaperModel` (see the module docstring for the ranking).
 
     Args:
@@ -349,12 +353,6 @@ def hypothesis_set(estimator: ParticleEstimator, params: HypothesisParams | None
     """
     prm = HypothesisParams() if params is None else params
     res = estimator.default_resolution if prm.resolution is None else prm.resolution
-    fast = getattr(estimator, "_hypothesis_inputs", None)
-    if fast is not None:
-        # the package's estimators hand over their internal arrays: no copies, no checks
-        soa, w, cnt, ml = fast()
-        return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(res), prm.horizon)
-    return select_hypotheses(
-        estimator.particles, estimator.weights, estimator.count, ml=estimator.max_likelihood(),
-        share=prm.share, n_l_max=prm.n_l_max, resolution=res, horizon=prm.horizon,
-    )
+    # the estimators hand over their internal arrays: no copies, no checks
+    soa, w, cnt, ml = estimator.hypothesis_inputs()
+    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(res), prm.horizon)

@@ -221,7 +221,7 @@ class PaperModel:
         w[~self.valid] = 0.0
         return w / w.sum(axis=1, keepdims=True)
 
-    def _hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(particles (R, 6, N), weights (R, N), count (R,), ML (R, 6))`` for `hypothesis_set`."""
         return self._truth[:, :, None] + self.error_scale * self._e, self.weights, self._count, self.max_likelihood()
 

@@ -870,7 +870,7 @@ class ParticleFilter:
         _exp_weights(self._lw, w, True)
         return w
 
-    def _hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def hypothesis_inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(particles (R, 6, N), weights (R, N), count (R,), ML (R, 6))`` for `hypothesis_set`."""
         w = np.empty_like(self._lw)
         _exp_weights(self._lw, w, False)
