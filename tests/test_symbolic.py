@@ -20,6 +20,7 @@ import sympy as sp
 from scipy.integrate import quad
 from scipy.optimize import OptimizeResult, root
 
+from workbench.errors import ParameterError
 from workbench.planning import STATUS_OK, plan_interception
 from workbench.planning.symbolic import (
     Derivation,
@@ -114,6 +115,68 @@ def test_derivation_text_is_complete(d: Derivation) -> None:
     assert "FAILED" not in text
     assert "asinh" in text and "coth" in text
     assert derivation_text(unicode=False).isascii()
+
+
+# Every identity the order-1 derivation recorded before it was split into steps.
+_ORDER1_CHECKS = (
+    "paper's family (eq 7) solves the correctly summed eq 5",
+    "paper's family does not solve printed eq 6 (sign typo)",
+    "phase-1 general solution satisfies its EL equation",
+    "phase-2 general solution satisfies its EL equation",
+    "H1 constant along phase-1 extremals",
+    "H2 constant along phase-2 extremals",
+    "transversality T2 equals argmin of phase-2 cost",
+    "phase-2 optimal cost is 2 R_s sqrt(w2)",
+    "phase-1 BC solution equals u0 sinh(√q(t_i−t))/sinh(√q t_i)",
+    "phase-1 path satisfies ü = q u",
+    "phase-1 path: ρ(0) = |u0|",
+    "phase-1 path: ρ(t_i) = 0",
+    "H1 on the phase-1 path is q|u0|²/sinh²(√q t_i) − w1",
+    "|u̇(t_i)| = √w1 at the corner",
+    "sinh(√q t_i) = |u0|√(q/w1)",
+    "∫L1 dt along the path = w1 t_i + √q|u0|² coth(√q t_i)",
+    "dJ1/dt_i = 0 at the corner-condition t_i",
+    "J* explicit = coth-form J* at the optimal t_i",
+    "snap = q² u in phase 1",
+    "∫|snap|² dt = q³w1(sinh 2a/(4√q) − t_i/2)",
+    "∫|snap|² explicit form",
+    "∫|snap|² explicit = q^(5/2) w1 (S√(1+S²) − asinh S)/2",
+    "∫|snap| dt = q^(3/2)|u0| tanh(a/2)",
+    "∫|snap| explicit form",
+    "q = 1: ∫|snap| = √(w1+|u0|²) − √w1",
+    "initial relative speed √(w1 + q|u0|²)",
+    "initial acceleration q|u0|",
+    *(f"paper-literal closed form satisfies eq {k}" for k in range(9, 15)),
+    "paper-literal phase 1 is −K sinh((t_i−t)/√2)",
+    "paper-literal phase 2 is R_s sinh((t−t_i)/√2)/sinh(T2/√2) − R_s",
+)
+
+
+def test_every_identity_is_still_recorded_in_order(d: Derivation) -> None:
+    assert tuple(c.name for c in d.checks) == _ORDER1_CHECKS
+
+
+def test_derivation_and_text_come_from_the_same_steps(d: Derivation) -> None:
+    assert len(d.steps) == 8
+    assert d.checks == tuple(c for step in d.steps for c in step.checks)
+    text = derivation_text()
+    assert text.startswith("\n".join(d.intro) + "\n\n1. ")
+    for k, step in enumerate(d.steps, 1):
+        assert f"\n{k}. {step.title}\n" in text
+        for line in step.text_lines(k):
+            assert line in text
+    # the steps print the derivation's own results (the same objects, not copies)
+    shown = [e.value for step in d.steps for e in step.entries if e.value is not None]
+    assert any(v is d.lagrangian_1 for v in shown) and any(v is d.t_i_closed for v in shown)
+    assert any(v is d.cost for v in shown) and any(v is d.paper_existence for v in shown)
+    for k, c in enumerate(d.checks, 1):
+        assert f"{k:2d}. [ok, {c.method}] {c.name}" in text
+    assert "SPEC" not in text and "SPEC" not in derivation_text(unicode=False)
+
+
+def test_derivation_text_rejects_unknown_orders() -> None:
+    with pytest.raises(ParameterError, match="order"):
+        derivation_text(orders=(1, 4))
 
 
 def test_derive_is_cached() -> None:

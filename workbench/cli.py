@@ -158,7 +158,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _cmd_derive(args: argparse.Namespace) -> int:
     from workbench.planning.symbolic import derivation_text
 
-    print(derivation_text())
+    orders = (1, 2, 3) if args.order is None else (args.order,)
+    print(derivation_text(unicode=not args.ascii, orders=orders))
     return 0
 
 
@@ -339,10 +340,14 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.set_defaults(func=_cmd_reproduce)
 
-    d = sub.add_parser("derive", help="print the symbolic derivation of the corrected planner")
+    d = sub.add_parser("derive", help="print the symbolic derivations of the planners (sympy, checked)")
+    d.add_argument("--order", type=int, choices=(1, 2, 3), default=None,
+                   help="1: the corrected two-phase path (the paper's eqs 1-14); 2, 3: the smooth path "
+                        "of that derivative order (default: all three)")
+    d.add_argument("--ascii", action="store_true", help="ASCII only (no Unicode box characters)")
     d.set_defaults(func=_cmd_derive)
 
-    b = sub.add_parser("bench", help="measure the performance figures of SPEC §11")
+    b = sub.add_parser("bench", help="measure the planner, mission and UI performance figures")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--only", default=None, help="comma-separated sections (e.g. planner)")
     b.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
