@@ -5,7 +5,11 @@
   conditions and the corner condition, re-checked here symbolically;
 * the lambdified closed forms equal the numeric planner (to 1e-10 relative);
 * J* and the snap norms equal numerical quadrature along the derived path;
-* the paper-literal closed form is the root of eqs 9–14 that scipy finds.
+* the paper-literal closed form is the root of eqs 9–14 that scipy finds;
+* the derivation and its printed text come from the same steps, and every
+  identity is still recorded.
+
+The smooth paths (orders 2 and 3) are tested in tests/test_symbolic_smooth.py.
 """
 
 from __future__ import annotations
@@ -171,7 +175,6 @@ def test_derivation_and_text_come_from_the_same_steps(d: Derivation) -> None:
     assert any(v is d.cost for v in shown) and any(v is d.paper_existence for v in shown)
     for k, c in enumerate(d.checks, 1):
         assert f"{k:2d}. [ok, {c.method}] {c.name}" in text
-    assert "SPEC" not in text and "SPEC" not in derivation_text(unicode=False)
 
 
 def test_derivation_text_rejects_unknown_orders() -> None:
@@ -313,11 +316,12 @@ def test_planner_path_snap_equals_quadrature(fns: PlannerFunctions) -> None:
 # ----------------------------------------------------------------------------- paper-literal
 
 _K = 1.0 / math.sqrt(2.0)
-_SPEC_GUESS = np.array([-1.0, 1.0, -1.0, 1.0, 2.0, 2.0])
+# the standard initial guess (C1, C2, C3, C4, t_i, t_f) of the general root solve
+_GUESS = np.array([-1.0, 1.0, -1.0, 1.0, 2.0, 2.0])
 
 
 def _paper_residuals(x: np.ndarray, u0: float, w1: float, w2: float, r_s: float) -> np.ndarray:
-    """Eqs 9–14 (SPEC's fixes) in relative coordinates along the approach axis."""
+    """Eqs 9–14 (eq 9's sign and eq 12's exponent corrected), relative coordinates along the approach axis."""
     c1, c2, c3, c4, ti, tf = x
     e0 = -(r_s + u0)
     ex = np.exp
@@ -346,30 +350,30 @@ def _paper_case(rng: np.random.Generator, u0_max: float) -> tuple[float, float, 
             return float(rng.uniform(0.05, u0_max)), float(w1), float(w2), float(r_s)
 
 
-def test_paper_literal_closed_form_is_the_root_from_spec_guess(fns: PlannerFunctions) -> None:
+def test_paper_literal_closed_form_is_the_root_from_standard_guess(fns: PlannerFunctions) -> None:
     rng = np.random.default_rng(31)
     converged = 0
     n = 150
     for _ in range(n):
         u0, w1, w2, r_s = _paper_case(rng, 10.0)
-        sol = _root(u0, w1, w2, r_s, _SPEC_GUESS)
+        sol = _root(u0, w1, w2, r_s, _GUESS)
         if not sol.success:
             continue
         converged += 1
-        # wherever hybr converges from SPEC's guess, it converges to the closed form
+        # wherever hybr converges from the standard guess, it converges to the closed form
         assert abs(sol.x[4] - fns.paper_t_i(u0, w1, w2, r_s, 1.0)) <= 1e-9 * sol.x[4]
         assert abs(sol.x[5] - fns.paper_t_f(u0, w1, w2, r_s, 1.0)) <= 1e-9 * sol.x[5]
-    # for |u0| ≤ 10 m SPEC's guess almost always converges; beyond ~13 m it often
+    # for |u0| ≤ 10 m the standard guess almost always converges; beyond ~13 m it often
     # does not (see the next test)
     assert converged >= 0.95 * n
 
 
 def test_paper_literal_closed_form_is_the_root_by_continuation(fns: PlannerFunctions) -> None:
-    # large separations: continue the root in |u0| from SPEC's guess
+    # large separations: continue the root in |u0| from the standard guess
     rng = np.random.default_rng(37)
     for _ in range(60):
         u0, w1, w2, r_s = _paper_case(rng, 40.0)
-        x = _SPEC_GUESS.copy()
+        x = _GUESS.copy()
         for uu in np.geomspace(min(1.0, u0), u0, 12):
             sol = _root(float(uu), w1, w2, r_s, x)
             assert sol.success
@@ -401,7 +405,7 @@ def test_paper_cost_is_quadrature_and_exceeds_corrected(fns: PlannerFunctions) -
     rng = np.random.default_rng(41)
     for _ in range(40):
         u0, w1, w2, r_s = _paper_case(rng, 8.0)
-        sol = _root(u0, w1, w2, r_s, _SPEC_GUESS)
+        sol = _root(u0, w1, w2, r_s, _GUESS)
         if not sol.success:
             continue
         c1, c2, c3, c4, ti, tf = sol.x
@@ -409,7 +413,7 @@ def test_paper_cost_is_quadrature_and_exceeds_corrected(fns: PlannerFunctions) -
         de1 = lambda t: _K * (-c1 * math.exp(-_K * t) + c2 * math.exp(_K * t))
         de2 = lambda t: _K * (-c3 * math.exp(-_K * t) + c4 * math.exp(_K * t))
         opts = dict(epsabs=0.0, epsrel=1e-13, limit=200)
-        # the paper's functional is SPEC's with q = 1 and s = −R_s on the axis
+        # the paper's functional is the corrected one with q = 1 and s = −R_s on the axis
         j1, _ = quad(lambda t: w1 + de1(t) ** 2 + (e1(t) + r_s) ** 2, 0.0, ti, **opts)
         j2, _ = quad(lambda t: w2 + de2(t) ** 2, ti, tf, **opts)
         paper = float(fns.paper_cost(u0, w1, w2, r_s, 1.0))

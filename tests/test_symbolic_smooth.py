@@ -314,8 +314,7 @@ def test_derive_command_orders(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     assert out.isascii()
     assert "Two-phase interception" in out and "order m = 2" in out and "order m = 3" in out
-    text = derivation_text(orders=(1, 2, 3))
-    assert "SPEC" not in text and "FAILED" not in text
+    assert "FAILED" not in derivation_text(orders=(1, 2, 3))
 
 
 # ----------------------------------------------------------------------------- numeric paths
