@@ -1,9 +1,10 @@
-# Quick start: `make serve` (the UI on http://127.0.0.1:8080) and `make test`.
+# Quick start: `make serve` (the UI on http://127.0.0.1:8080), `make test-fast` (the core, about
+# a minute) and `make test` (everything: slow tests, the wheel, the browser).
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 
-.PHONY: serve test chromium bench clean
+.PHONY: serve test test-fast lint chromium bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +34,14 @@ chromium:
 
 test: $(VENV)/.installed-test chromium
 	$(PY) -m pytest
+
+# the core: no slow test, no browser
+test-fast: $(VENV)/.installed-test
+	$(PY) -m pytest -q -m "not slow and not browser"
+
+lint: $(VENV)/.installed-test
+	$(PY) -m ruff check .
+	$(PY) -m mypy
 
 bench: $(VENV)/.installed
 	$(VENV)/bin/workbench bench

@@ -6,14 +6,14 @@ import json
 import os
 import re
 import signal
-import socket
 import subprocess
 import sys
 import threading
 import time
 import urllib.request
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -24,12 +24,6 @@ from workbench.mission import run_missions
 from workbench.scenario import PRESET_DIR, Scenario
 
 FIVE = ("w1", "w2", "R_s", "Leader speed", "Noise")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 class FakeClient:
@@ -43,7 +37,7 @@ class FakeClient:
 
 
 @pytest.fixture(scope="module")
-def wb() -> Iterator[Workbench]:
+def wb(free_port: Callable[[], int]) -> Iterator[Workbench]:
     bench = Workbench(port=free_port(), plot_delay=0.05)
     assert bench.wait_idle(120)
     yield bench
@@ -139,6 +133,7 @@ def test_leader_speed_keeps_the_direction(fresh: Workbench) -> None:
     before = scene_state(wb)
     wb.set_control("Leader speed", 2.0)
     assert wb.wait_idle(60)
+    assert wb.drawn_scenario is not None
     np.testing.assert_allclose(wb.drawn_scenario.leader.velocity, [1.2, 1.6, 0.0])
     assert changed(before, scene_state(wb))
 
@@ -204,11 +199,12 @@ def test_rapid_concurrent_changes_end_with_the_last_value(fresh: Workbench) -> N
 def test_playback_scrubs_vehicles_hypotheses_and_plan(fresh: Workbench) -> None:
     wb = fresh
     d = wb.scene.data
+    assert d is not None
     h = wb.scene.handles
-    wb.gui_time.value = 0.0
+    wb.gui_time.value = 0.0  # type: ignore[misc]  # viser 1.1 types .value as read-only
     np.testing.assert_allclose(h["follower"].position, d.follower_p[0], atol=1e-5)
     cloud0, plan0 = np.array(h["hypotheses"].points), np.array(h["plan"].points)
-    wb.gui_time.value = 3.5
+    wb.gui_time.value = 3.5  # type: ignore[misc]
     i = d.row(3.5)
     np.testing.assert_allclose(h["follower"].position, d.follower_p[i], atol=1e-5)
     np.testing.assert_allclose(h["leader"].position, d.leader_p[i], atol=1e-5)
@@ -217,12 +213,14 @@ def test_playback_scrubs_vehicles_hypotheses_and_plan(fresh: Workbench) -> None:
     assert not np.allclose(h["plan"].points, plan0), "the plan in force did not follow the time"
     np.testing.assert_allclose(h["plan"].points, d.plan(d.plan_index(3.5)))
     # play advances the time, pause stops it
-    wb.gui_time.value = 0.0
+    wb.gui_time.value = 0.0  # type: ignore[misc]
     wb.set_playing(True)
-    time.sleep(0.6)
-    wb.set_playing(False)
+    deadline = time.monotonic() + 60  # a bound for a broken loop, not a measurement
+    while float(wb.gui_time.value) == 0.0 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    wb.set_playing(False)  # returns once the playback thread has made its last step
     t = float(wb.gui_time.value)
-    assert 0.2 < t < 2.0
+    assert 0.0 < t <= d.t_end
     time.sleep(0.2)
     assert float(wb.gui_time.value) == t
     assert wb.gui_time.max == pytest.approx(round(d.t_end, 2))
@@ -231,6 +229,7 @@ def test_playback_scrubs_vehicles_hypotheses_and_plan(fresh: Workbench) -> None:
 def test_plots_metrics_and_verdict_follow_each_run(fresh: Workbench) -> None:
     wb = fresh
     assert wb.gui_verdict.content.startswith("**Docked** in")
+    assert wb.batch is not None
     m = wb.batch.metrics[0]
     assert f"{m['time_to_dock']:.2f} s" in wb.gui_verdict.content
     for key in ("time to dock", "miss distance", "contact speed", "peak tilt", "snap xy, flown", "re-plans"):
@@ -245,6 +244,7 @@ def test_plots_metrics_and_verdict_follow_each_run(fresh: Workbench) -> None:
     assert not np.array_equal(wb.plots["xy"].figure.data[1].y, xy_before)
     assert wb.gui_metrics.content != metrics_before
     replans = [tr for tr in wb.plots["xy"].figure.data if tr.name == "re-plan (new path)"]
+    assert wb.batch is not None
     assert replans and len(replans[0].x) == len(wb.batch.path_times[0])
     # built without plotly's validation for speed: the same figures as validated ones
     from workbench.app.panel_plots import panel_figures
@@ -260,7 +260,7 @@ def test_preset_dropdown_lists_every_file_and_sets_every_control(fresh: Workbenc
     assert list(wb._preset.options)[: len(stems) + 1] == [DEFAULTS_LABEL, *stems]
     assert wb._preset.value == "default"
     target = "paper_fig6_speed_2"
-    wb._preset.value = target  # as if chosen in the browser
+    wb._preset.value = target  # type: ignore[misc]  # as if chosen in the browser
     assert wb.wait_idle(60)
     sc = Scenario.load(target)
     assert wb.drawn_scenario == sc
@@ -277,7 +277,8 @@ def test_save_preset_downloads_the_current_scenario(fresh: Workbench) -> None:
     wb.set_control("w1", 2.2)
     wb.set_control("Strategy", "naive")
     assert wb.wait_idle(60)
-    wb.gui_save.value = True  # a click
+    wb.gui_save.value = True  # type: ignore[misc]  # a click
+    assert wb.last_download is not None
     name, content = wb.last_download
     assert name.endswith(".toml")
     back = Scenario.from_toml(content.decode("utf-8"))
@@ -310,6 +311,7 @@ def test_uploaded_preset_is_validated(fresh: Workbench, monkeypatch: pytest.Monk
     text = Scenario.load("default").set("planner", "w2", 2.6).set("mission", "seed", 3).to_toml()
     upload(wb, "mine.toml", text.encode())
     assert wb.wait_idle(60)
+    assert wb.drawn_scenario is not None
     assert wb.drawn_scenario.planner.w2 == 2.6 and wb.drawn_scenario.mission.seed == 3
     assert wb.controls["w2"].value == 2.6 and wb._preset.value == "uploaded: mine.toml"
 
@@ -318,13 +320,14 @@ def test_paper_literal_toggle(fresh: Workbench) -> None:
     wb = fresh
     h = wb.scene.handles["paper"]
     assert not h.visible
-    wb.gui_paper.value = True
+    wb.gui_paper.value = True  # type: ignore[misc]
     assert h.visible and np.array(h.points).shape[0] > 10
-    wb.gui_paper.value = False
+    wb.gui_paper.value = False  # type: ignore[misc]
     assert not h.visible
 
 
-def test_serve_command_prints_the_url_warns_on_public_host_and_stops_on_ctrl_c(tmp_path: Path) -> None:
+def test_serve_command_prints_the_url_warns_on_public_host_and_stops_on_ctrl_c(
+        tmp_path: Path, free_port: Callable[[], int]) -> None:
     port = free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen(

@@ -7,34 +7,29 @@ from __future__ import annotations
 
 import os
 import re
-import socket
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
 
-from workbench.bench import CHROMIUM, CHROMIUM_ARGS, VISIBLE_PROBE_JS, click_slider, slider_thumb
+from workbench._browser import CHROMIUM, CHROMIUM_ARGS, VISIBLE_PROBE_JS, click_slider, slider_thumb
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(not os.access(CHROMIUM, os.X_OK), reason=f"no Chromium at {CHROMIUM} (apt-get install chromium)"),
+    pytest.mark.skipif(not os.access(CHROMIUM, os.X_OK),
+                       reason=f"no Chromium at {CHROMIUM} (apt-get install chromium)"),
 ]
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
 FIVE = ("w1", "w2", "R_s", "Leader speed", "Noise")
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @pytest.fixture(scope="module")
-def wb() -> Iterator[Any]:
+def wb(free_port: Callable[[], int]) -> Iterator[Any]:
     from workbench.app.server import Workbench
 
     bench = Workbench(port=free_port(), plot_delay=0.05)

@@ -21,7 +21,8 @@ def test_plan_json_has_the_documented_keys() -> None:
     proc = run(GOOD + ["--json"])
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
-    for key in ("t_i", "t_f", "cost", "snap_l2", "peak_speed", "peak_accel", "peak_tilt_deg", "feasible", "status", "paper"):
+    for key in ("t_i", "t_f", "cost", "snap_l2", "peak_speed", "peak_accel", "peak_tilt_deg", "feasible", "status",
+                "paper"):
         assert key in out
     assert out["status"] == "ok" and out["t_f"] > out["t_i"] > 0
     assert set(out["paper"]) == {"t_i", "t_f", "cost"} and out["paper"]["cost"] > out["cost"]
@@ -60,7 +61,8 @@ def test_plan_approach_options(capsys: pytest.CaptureFixture[str]) -> None:
         (["--approach", "up"], "--approach"),
     ],
 )
-def test_plan_bad_input_exits_2_with_one_line(extra: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
+def test_plan_bad_input_exits_2_with_one_line(extra: list[str], needle: str,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         main(GOOD + extra)
     assert exc.value.code == 2

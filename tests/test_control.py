@@ -1,4 +1,4 @@
-"""Outer-loop LQR, g_kin and the inner attitude loop (SPEC §5)."""
+"""Outer-loop LQR, g_kin and the inner attitude loop (docs/model.md#control)."""
 
 from __future__ import annotations
 
@@ -39,7 +39,8 @@ from workbench.dynamics import VehicleParams, quat_from_euler, trim_state
 from workbench.dynamics.rigid_body import STATE_SIZE, body_z, euler_zyx, rk4_step
 from workbench.errors import ParameterError
 
-SPEC_XY_GAINS = (1.118, 1.4995)  # SPEC §6, also hard-coded in Freyja's lqr_control.cpp
+# docs/model.md#outer-loop-lqr-with-feedforward; also hard-coded in Freyja's lqr_control.cpp
+FREYJA_XY_GAINS = (1.118, 1.4995)
 
 
 # --- LQR ---------------------------------------------------------------------------------
@@ -68,13 +69,13 @@ def test_gain_satisfies_discrete_riccati() -> None:
 
 def test_spec_gains_are_the_continuous_are() -> None:
     kc = axis_gains(continuous_lqr_gain())
-    # SPEC's xy numbers are the continuous-time LQR (MATLAB lqr in Freyja)
-    assert kc[0] == pytest.approx(SPEC_XY_GAINS, abs=1e-3)
-    assert kc[1] == pytest.approx(SPEC_XY_GAINS, abs=1e-3)
+    # Freyja's quoted xy numbers are the continuous-time LQR (MATLAB lqr in Freyja)
+    assert kc[0] == pytest.approx(FREYJA_XY_GAINS, abs=1e-3)
+    assert kc[1] == pytest.approx(FREYJA_XY_GAINS, abs=1e-3)
     assert kc[2, 0] == pytest.approx(math.sqrt(8 / 0.8), abs=1e-9)
     kd = axis_gains(lqr_gain(0.02))
     # the discrete gain at 50 Hz is a little lower but within 2 %
-    assert kd[0] == pytest.approx(SPEC_XY_GAINS, rel=0.02)
+    assert kd[0] == pytest.approx(FREYJA_XY_GAINS, rel=0.02)
     assert kd[0, 0] < kc[0, 0] - 0.01
     # and tends to the continuous one as the period shrinks
     np.testing.assert_allclose(axis_gains(lqr_gain(1e-4)), kc, rtol=1e-3)

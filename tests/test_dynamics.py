@@ -1,8 +1,9 @@
-"""Vehicle parameters and the 6-DOF rigid body (SPEC §6)."""
+"""Vehicle parameters and the 6-DOF rigid body (docs/model.md#vehicle)."""
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -72,7 +73,7 @@ def test_defaults_match_spec() -> None:
         ("mass", "heavy"),
     ],
 )
-def test_bad_params_raise_typed_error(field: str, value: object) -> None:
+def test_bad_params_raise_typed_error(field: str, value: Any) -> None:
     with pytest.raises(ParameterError) as info:
         VehicleParams(**{field: value})
     assert info.value.name.startswith(field)

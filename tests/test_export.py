@@ -17,13 +17,14 @@ import tempfile
 import threading
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
 
-from workbench.bench import CHROMIUM, CHROMIUM_ARGS
+from workbench._browser import CHROMIUM, CHROMIUM_ARGS
 from workbench.cli import main
 from workbench.figures import FIGURE_TITLES
 from workbench.scenario import Scenario

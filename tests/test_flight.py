@@ -1,4 +1,4 @@
-"""The compiled two-vehicle flight kernel and `FlightBatch` (SPEC §5–§7)."""
+"""The compiled two-vehicle flight kernel and `FlightBatch` (docs/model.md#one-physics-step)."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
 from workbench.control import axis_gains, lqr_gain
@@ -27,13 +28,13 @@ from workbench.planning.reference import PATH_SIZE, reference_at
 
 NO_DRAG = VehicleParams(drag_coefficient=0.0)
 BLIND = VehicleParams(bias_tau=0.0)
-"""SPEC's drag-blind follower: no drag model and no disturbance observer."""
+"""The drag-blind follower (docs/model.md#disturbance-observer): no drag model and no disturbance observer."""
 
 
 def two_phase_path(
-    f0: np.ndarray,
-    d0: np.ndarray,
-    v: np.ndarray,
+    f0: ArrayLike,
+    d0: ArrayLike,
+    v: ArrayLike,
     *,
     t0: float = 0.0,
     r_s: float = 1.5,
@@ -41,7 +42,9 @@ def two_phase_path(
     w2: float = 1.8,
     q: float = 1.0,
 ) -> tuple[np.ndarray, float]:
-    """SPEC §2's closed-form path from follower position ``f0`` to docking point ``d0`` (at t0).
+    """The closed-form path from follower position ``f0`` to docking point ``d0`` (at t0).
+
+    See docs/method.md#the-corrected-solution.
 
     Returns the packed row and t_f (relative to t0).
     """
@@ -51,7 +54,7 @@ def two_phase_path(
     row[0] = t0
     row[3:6] = d0
     row[6:9] = v
-    dist = np.linalg.norm(e0)
+    dist = float(np.linalg.norm(e0))
     if dist <= r_s:  # inside the safety radius: phase 2 only
         t2 = dist / math.sqrt(w2)
         row[1], row[2] = 0.0, t2
@@ -60,7 +63,7 @@ def two_phase_path(
         return row, t2
     s = r_s * e0 / dist  # safety point on the follower's side of the docking point
     u0 = e0 - s
-    nu = np.linalg.norm(u0)
+    nu = float(np.linalg.norm(u0))
     t_i = math.asinh(nu * math.sqrt(q / w1)) / math.sqrt(q)
     t2 = r_s / math.sqrt(w2)
     row[1], row[2] = t_i, t_i + t2
@@ -470,13 +473,14 @@ def _docking_with_replanning(
             follower_velocity=fb.follower_state[:, 3:6].copy(),
             t0=fb.time,
         )
+        assert plan.packed is not None
         fb.set_follower_paths(plan.packed)
         fb.advance(500)
     return fb
 
 
 def test_replanned_docking_against_drag_needs_the_observer() -> None:
-    # SPEC's default drag (0.1), leader at 4 m/s, follower ~6 m away, from rest and in trim
+    # the default drag (0.1), leader at 4 m/s, follower ~6 m away, from rest and in trim
     v = np.array([4.0, 0.0, 0.0])
     starts = np.array(
         [

@@ -1,4 +1,4 @@
-"""Closed-loop missions on the paper's presets (SPEC §7, issue 3).
+"""Closed-loop missions on the paper's presets (docs/metrics.md).
 
 The statistical checks run a few dozen seeded missions in one batch; each assertion
 is a property the paper reports (docking, re-planning beats no re-planning, greedy
@@ -107,8 +107,10 @@ def test_run_cli_json_and_errors() -> None:
             "snap_xy_flown", "snap_xy_reference", "replans", "commit_time"}
     assert len(out["missions"]) == 2 and keys <= set(out["missions"][0])
     assert "success_rate" in out["summary"] and "miss_distance_median" in out["summary"]
-    for args, needle in ((["run", "no_such_preset"], "preset"), (["run", "default", "--set", "planner.w1=-1"], "planner.w1")):
-        proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True, timeout=300)
+    for args, needle in ((["run", "no_such_preset"], "preset"),
+                         (["run", "default", "--set", "planner.w1=-1"], "planner.w1")):
+        proc = subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True,
+                              timeout=300)
         assert proc.returncode == 2
         assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr and "Traceback" not in proc.stderr
 
@@ -121,7 +123,7 @@ def test_run_cli_table() -> None:
 
 
 def test_drag_blind_follower_does_not_dock() -> None:
-    """Without the disturbance observer, body drag leaves the follower trailing (SPEC §6)."""
+    """Without the disturbance observer, body drag leaves the follower trailing (docs/model.md#disturbance-observer)."""
     s = Scenario.load("paper_fig5_ideal").with_overrides(["follower.bias_tau=0", "mission.time_limit=25"])
     m = run_missions(s).metrics[0]
     assert not m["docked"] and m["miss_distance"] > 0.3

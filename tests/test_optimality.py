@@ -1,4 +1,4 @@
-"""An independent direct-transcription optimiser confirms the planner's optimum (SPEC §2).
+"""An independent direct-transcription optimiser confirms the planner's optimum (docs/method.md#how-it-is-checked).
 
 The functional, in ABSOLUTE coordinates (so the leader velocity V enters the
 transcription, and Galilean invariance is tested rather than assumed):
@@ -21,9 +21,9 @@ the planner is only called to be compared with.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Callable
+from functools import cache
 
 import numpy as np
 import pytest
@@ -41,7 +41,7 @@ N_CASES = 200
 # ----------------------------------------------------------------------------- LGL
 
 
-@lru_cache(maxsize=None)
+@cache
 def lgl(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """LGL nodes on [−1, 1], quadrature weights and differentiation matrix.
 
@@ -250,6 +250,7 @@ def random_cases(seed: int, n: int) -> list[Case]:
         r_s = float(rng.uniform(0.5, 3.0))
         q = qs[k % 3] if k % 4 else float(rng.uniform(0.1, 3.0))
         kind = k % 3
+        approach: str | np.ndarray
         if kind == 0:
             approach, d_hat = "los", -e0 / sep
         elif kind == 1:
@@ -310,7 +311,7 @@ def test_optimiser_switch_and_final_times_agree(solved) -> None:
 
 def test_optimiser_path_has_the_predicted_structure(solved) -> None:
     """The discrete optimum shows the necessary conditions, found without the closed form."""
-    for case, opt, plan in solved:
+    for case, opt, _plan in solved:
         v = case.velocity
         p1, p2 = opt.phase1, opt.phase2
         rel1 = p1.xdot - v

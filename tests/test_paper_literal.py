@@ -21,7 +21,7 @@ from workbench.planning.paper_literal import (
 
 def valid_cases(n: int, seed: int) -> list[tuple[float, float, float, float]]:
     rng = np.random.default_rng(seed)
-    out = []
+    out: list[tuple[float, float, float, float]] = []
     while len(out) < n:
         w1, w2, rs, sep = rng.uniform(0.3, 5), rng.uniform(0.3, 5), rng.uniform(0.3, 2.5), rng.uniform(2, 40)
         if rs * rs < 2 * min(w1, w2) and sep > rs:
@@ -39,7 +39,7 @@ def test_closed_form_solves_the_six_equations() -> None:
 
 
 def test_closed_form_equals_general_root_solve() -> None:
-    """From SPEC's initial guess hybr converges on most cases; every converged root is ours."""
+    """From the documented initial guess hybr converges on most cases; every converged root is ours."""
     cases = valid_cases(200, 2)
     converged = 0
     for w1, w2, rs, sep in cases:
@@ -82,6 +82,7 @@ def test_corrected_cost_is_lower_than_paper_literal(sep: float) -> None:
     np.testing.assert_allclose(x[1], leader[0] + v[0] * lit.t_i[0] - [rs, 0, 0], atol=1e-9)
     np.testing.assert_allclose(x[2], leader[0] + v[0] * lit.t_f[0], atol=1e-9)
     j_lit = functional_value(paper_literal_relative(lit, 0), t_i=lit.t_i[0], t_f=lit.t_f[0], s=lit.s[0], w1=w1, w2=w2)
+    assert ours.packed is not None
     j_ours = functional_value(
         interception_relative(ours, 0), t_i=ours.t_i[0], t_f=ours.t_f[0], s=ours.packed[0, 9:12], w1=w1, w2=w2
     )

@@ -8,6 +8,7 @@ Tolerances: boundary conditions 1e-9 m; derivative and quadrature checks 1e-6 re
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -124,7 +125,8 @@ def test_derivatives_match_finite_differences(c: dict) -> None:
     ts = [t for t in (0.3 * ti, 0.7 * ti, ti + 0.5 * (tf - ti)) if 5 * h < t and abs(t - ti) > 5 * h]
     for order in range(1, 5):
         for t in ts:
-            fd = (plan.evaluate([t + h], order=order - 1)[0, 0] - plan.evaluate([t - h], order=order - 1)[0, 0]) / (2 * h)
+            ahead = plan.evaluate([t + h], order=order - 1)[0, 0]
+            fd = (ahead - plan.evaluate([t - h], order=order - 1)[0, 0]) / (2 * h)
             exact = plan.evaluate([t], order=order)[0, 0]
             scale = 1.0 + np.abs(exact).max()
             np.testing.assert_allclose(fd, exact, atol=1e-5 * scale)
@@ -188,11 +190,12 @@ def test_galilean_invariance_of_times_and_cost() -> None:
     for v in ([0, 0, 0], [4, 0, 0], [-3, 5, 1]):
         c2 = dict(c, v=np.array(v, float))
         p = plan_case(c2)
-        np.testing.assert_allclose([p.t_i[0], p.t_f[0], p.cost[0]], [base.t_i[0], base.t_f[0], base.cost[0]], rtol=1e-12)
+        np.testing.assert_allclose([p.t_i[0], p.t_f[0], p.cost[0]], [base.t_i[0], base.t_f[0], base.cost[0]],
+                                   rtol=1e-12)
 
 
 def test_corner_is_smooth_iff_equal_weights_and_los() -> None:
-    common = dict(follower=[0, 0, 0], leaders=[[12, 3, 1]], leader_velocities=[[4, 0, 0]], r_s=1.5)
+    common: dict[str, Any] = dict(follower=[0, 0, 0], leaders=[[12, 3, 1]], leader_velocities=[[4, 0, 0]], r_s=1.5)
     same = plan_interception(**common, w1=1.7, w2=1.7)
     assert same.corner_speed_jump[0] < 1e-9
     diff = plan_interception(**common, w1=1.5, w2=1.8)
@@ -202,7 +205,7 @@ def test_corner_is_smooth_iff_equal_weights_and_los() -> None:
 
 
 def test_inside_the_safety_radius() -> None:
-    common = dict(leader_velocities=[[4, 0, 0]], w1=1.5, w2=1.8, r_s=1.5)
+    common: dict[str, Any] = dict(leader_velocities=[[4, 0, 0]], w1=1.5, w2=1.8, r_s=1.5)
     p = plan_interception([0, 0, 0], [[1.0, 0.2, 0]], **common)
     sep = math.hypot(1.0, 0.2)
     assert p.status[0] == STATUS_INSIDE
@@ -221,6 +224,7 @@ def test_inside_the_safety_radius() -> None:
 def test_zero_separation_and_zero_u0() -> None:
     p = plan_interception([1, 2, 3], [[1, 2, 3]], [[4, 0, 0]], w1=1.5, w2=1.8, r_s=1.5)
     assert p.status[0] == STATUS_INSIDE and p.t_f[0] == 0.0 and p.cost[0] == 0.0
+    assert p.packed is not None
     assert np.all(np.isfinite(p.summary)) and np.all(np.isfinite(p.packed))
     # follower exactly on the safety point: phase 1 is empty, t_i = 0 exactly
     q = plan_interception([-1.5, 0, 0], [[0, 0, 0]], [[4, 0, 0]], w1=1.5, w2=1.8, r_s=1.5, inside="exact")
@@ -233,6 +237,7 @@ def test_bad_hypotheses_are_invalid_not_nan() -> None:
     vels = np.array([[4, 0, 0], [4, 0, 0], [0, 0, 0], [4, 0, 0]])
     p = plan_interception([0, 0, 0], leaders, vels, w1=1.5, w2=1.8, r_s=1.5, approach="behind")
     assert list(p.status) == [STATUS_OK, STATUS_INVALID, STATUS_INVALID, STATUS_INVALID]
+    assert p.packed is not None
     assert np.all(np.isfinite(p.summary)) and np.all(np.isfinite(p.packed))
     assert np.all(np.isfinite(p.evaluate(np.linspace(0, 5, 11), order=2)))
 
@@ -247,7 +252,7 @@ def test_bad_hypotheses_are_invalid_not_nan() -> None:
     ],
 )
 def test_bad_parameters_raise_named_errors(kw: dict, name: str) -> None:
-    args = dict(w1=1.5, w2=1.8, r_s=1.5)
+    args: dict[str, Any] = dict(w1=1.5, w2=1.8, r_s=1.5)
     args.update(kw)
     with pytest.raises(ParameterError) as err:
         plan_interception([0, 0, 0], [[10, 0, 0]], [[4, 0, 0]], **args)
@@ -272,6 +277,7 @@ def test_batch_equals_one_by_one() -> None:
     for i in range(0, 64, 7):
         one = plan_interception([1, 2, 3], leaders[i], vels[i], w1=0.8, w2=2.2, r_s=1.2, q=0.5)
         np.testing.assert_array_equal(one.summary[0], batch.summary[i])
+        assert one.packed is not None and batch.packed is not None
         np.testing.assert_array_equal(one.packed[0], batch.packed[i])
 
 
@@ -295,6 +301,7 @@ def test_no_nan_ever_escapes(follower, leader, vel, w1, w2, r_s, q, approach, in
     p = plan_interception(
         follower, [leader], [vel], w1=w1, w2=w2, r_s=r_s, q=q, approach=approach, inside=inside
     )
+    assert p.packed is not None
     assert np.all(np.isfinite(p.summary)) and np.all(np.isfinite(p.packed))
     sep = float(np.linalg.norm(np.subtract(follower, leader)))
     if p.status[0] == STATUS_INVALID:

@@ -8,9 +8,9 @@ import json
 import math
 import re
 import tempfile
+from collections.abc import Iterator
 from html.parser import HTMLParser
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pytest
@@ -34,10 +34,11 @@ class _Table(HTMLParser):
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         a = dict(attrs)
-        if tag == "tr" and a.get("data-key"):
-            self._key = a["data-key"]
-            self.rows[self._key] = []
-            self.order.append(self._key)
+        key = a.get("data-key")
+        if tag == "tr" and key:
+            self._key = key
+            self.rows[key] = []
+            self.order.append(key)
         elif tag == "td" and self._key is not None:
             self._cell = []
 

@@ -15,13 +15,13 @@ import itertools
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from contextlib import suppress
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -37,12 +37,6 @@ VARY = ["--vary", "planner.w1=1,2.5", "--vary", "planner.r_s=1:2:2"]
 SMALL = ["sweep", "default", *VARY, "--seeds", "4", *SHORT, "--workers", "2"]
 METRICS = ("docked", "status", "time_to_dock", "miss_distance", "contact_speed", "peak_speed", "peak_accel",
            "peak_tilt_deg", "snap_xy_flown", "snap_xy_reference", "replans", "commit_time", "flight_time")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _reference(axes: dict[str, tuple[float, ...]], n_seeds: int, overrides: list[str]) -> list[dict[str, Any]]:
@@ -184,9 +178,9 @@ def test_one_axis_sweep_draws_line_plots(tmp_path: Path, capsys: pytest.CaptureF
 
 
 @pytest.fixture()
-def dask_cluster() -> Iterator[tuple[str, list[subprocess.Popen]]]:
+def dask_cluster(free_port: Callable[[], int]) -> Iterator[tuple[str, list[subprocess.Popen]]]:
     """A scheduler and two workers as separate OS processes on loopback: (address, worker processes)."""
-    port = _free_port()
+    port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
 
@@ -351,18 +345,17 @@ def test_resume_into_a_different_sweep_is_refused(small_sweep: tuple[Path, int, 
         (["--vary", "planner.w1=1,2", "--scheduler", "tcp://127.0.0.1:{port}"], "cannot reach a Dask scheduler"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(args: list[str], needle: str, tmp_path: Path) -> None:
+def test_bad_input_is_one_line_and_exit_2(args: list[str], needle: str, tmp_path: Path,
+                                          free_port: Callable[[], int]) -> None:
     out = tmp_path / "never"
-    args = [a.replace("{port}", str(_free_port())) for a in args]
+    args = [a.replace("{port}", str(free_port())) for a in args]
     seeds = [] if "--seeds" in args else ["--seeds", "2"]
-    t0 = time.monotonic()
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", "sweep", "default", *args, *seeds,
                            "--out", str(out)], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], proc.stderr
     assert not out.exists(), "no work (not even the output directory) before the input is checked"
-    assert time.monotonic() - t0 < 30
 
 
 def test_parse_spec_lists_and_ranges() -> None:

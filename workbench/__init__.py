@@ -5,12 +5,12 @@ The core (planning, estimation, selection, control, dynamics, mission) is headle
 world frame ENU with z up.
 """
 
+from workbench import _numba_cache
+
 __version__ = "0.1.0"
 
 GRAVITY = 9.81
 """Magnitude of gravitational acceleration, m/s² (acts along −z)."""
-
-from workbench import _numba_cache
 
 # Before any kernel is decorated: numba's cache for the package's kernels is stamped with a
 # digest of all of its sources, so an edit anywhere recompiles (nothing is deleted).

@@ -31,14 +31,14 @@ PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 
 
 def _source_files(root: str) -> list[str]:
-    out = []
+    out: list[str] = []
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames[:] = sorted(d for d in dirnames if d != "__pycache__" and not d.startswith("."))
         out.extend(os.path.join(dirpath, f) for f in sorted(filenames) if f.endswith(".py"))
     return out
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def source_digest(root: str = PACKAGE_DIR) -> str:
     """Hex digest of the names and bytes of every ``*.py`` under ``root``.
 

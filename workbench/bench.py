@@ -1,4 +1,4 @@
-"""`workbench bench`: the performance figures of SPEC §11.
+"""`workbench bench`: the performance figures of docs/performance.md.
 
 Each section is a function returning a dict of JSON-ready figures; sections are
 measured after a warm-up (numba compilation, caches) and report the best of a few
@@ -10,9 +10,12 @@ from __future__ import annotations
 import json
 import sys
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
+
+from workbench._browser import CHROMIUM, CHROMIUM_ARGS, VISIBLE_PROBE_JS, click_slider, slider_thumb, wait_page_quiet
+from workbench._net import free_port
 
 Section = Callable[[bool], dict]
 
@@ -38,7 +41,7 @@ def bench_planner(quick: bool) -> dict:
         vels = rng.uniform(-6.0, 6.0, size=(n, 3))
         repeats = 3 if quick else (50 if n <= 10**3 else 10)
 
-        def run() -> None:
+        def run(leaders: np.ndarray = leaders, vels: np.ndarray = vels) -> None:
             plan_interception((0.0, 0.0, 0.0), leaders, vels, w1=1.5, w2=1.8, r_s=1.5, paths=False)
 
         out[str(n)] = n / _best_time(run, repeats)
@@ -62,81 +65,7 @@ def bench_mission(quick: bool) -> dict:
     return {"mission_ms": one * 1e3, "missions_per_s": n / batch}
 
 
-# --- UI latency (SPEC §11): the workbench's own section -----------------------------------
-
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-]
-
-VISIBLE_PROBE_JS = """
-() => {
-  if (window.__probe) return;
-  const canvases = [...document.querySelectorAll('canvas')];
-  const canvas = canvases.sort((a, b) => b.width * b.height - a.width * a.height)[0];
-  const W = 256, H = 160;
-  const small = document.createElement('canvas'); small.width = W; small.height = H;
-  const ctx = small.getContext('2d', {willReadFrequently: true});
-  const st = window.__probe = {frames: 0, sig: 0, base: null, t0: null, hit: null, last: 0, gaps: []};
-  function signature() {
-    ctx.clearRect(0, 0, W, H);
-    ctx.drawImage(canvas, 0, 0, W, H);
-    const d = ctx.getImageData(0, 0, W, H).data;
-    let h = 0;
-    for (let i = 0; i < d.length; i += 4) h = (Math.imul(h, 31) + d[i] * 7 + d[i + 1] * 3 + d[i + 2]) | 0;
-    return h;
-  }
-  function loop(now) {
-    try { st.sig = signature(); } catch (e) { st.err = String(e); }
-    st.frames++;
-    if (st.last) { st.gaps.push(now - st.last); if (st.gaps.length > 10) st.gaps.shift(); }
-    st.last = now;
-    if (st.t0 !== null && st.hit === null && st.sig !== st.base) st.hit = performance.now();
-    requestAnimationFrame(loop);
-  }
-  requestAnimationFrame(loop);
-  // the clock starts when the pointer goes down on the slider (keys are not used: viser's
-  // camera also listens to the arrow keys, which would change the picture by itself)
-  document.addEventListener('pointerdown', () => {
-    if (st.armed) { st.armed = false; st.base = st.sig; st.hit = null; st.t0 = performance.now(); }
-  }, true);
-}
-"""
-"""In-page probe: a hash of the downsampled WebGL canvas every animation frame, and the
-time from a click on a slider to the first frame whose pixels differ."""
-
-
-def slider_thumb(page, label: str):
-    """The Playwright locator of the viser slider labelled exactly ``label``."""
-    import re
-
-    lab = page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).first
-    target = lab.get_attribute("for")
-    return page.locator(f'[id="{target}"] [role=slider]')
-
-
-def click_slider(page, label: str, fraction: float) -> None:
-    """Click the track of the slider labelled ``label`` at ``fraction`` (0..1) of its length."""
-    import re
-
-    lab = page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).first
-    track = page.locator(f'[id="{lab.get_attribute("for")}"] .mantine-Slider-track')
-    box = track.bounding_box()
-    page.mouse.click(box["x"] + fraction * box["width"], box["y"] + box["height"] / 2)
-
-
-def wait_page_quiet(page, *, timeout_ms: float = 10000) -> None:
-    """Wait until the page renders smoothly again (the last 10 frames < 50 ms apart):
-    an earlier change's plots may still be drawing, which would delay the next click."""
-    try:
-        page.wait_for_function(
-            "window.__probe.gaps.length >= 10 && Math.max(...window.__probe.gaps) < 50", timeout=timeout_ms
-        )
-    except Exception:
-        pass  # a slow machine: measure anyway
-
+# --- UI latency (docs/performance.md#targets): the workbench's own section ----------------
 
 def _click_to_visible_ms(page, label: str, fraction: float, *, timeout_ms: float = 8000) -> float | None:
     """Click a slider; ms until the 3-D canvas shows a change (None: no change seen)."""
@@ -169,14 +98,6 @@ def _trivial_server(port: int):
     return server
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def bench_ui(quick: bool) -> dict:
     """UI latency: control change → new scene flushed (server side, no browser), and
     slider key press → change visible in headless Chromium, the workbench against a
@@ -190,7 +111,7 @@ def bench_ui(quick: bool) -> dict:
     from workbench.app.server import Workbench
 
     out: dict = {}
-    wb = Workbench(port=_free_port())
+    wb = Workbench(port=free_port())
     try:
         wb.wait_idle(120)
         labels = ("w1", "w2", "R_s", "Noise", "Leader speed")
@@ -214,7 +135,7 @@ def bench_ui(quick: bool) -> dict:
             return out
         from playwright.sync_api import sync_playwright
 
-        trivial = _trivial_server(_free_port())
+        trivial = _trivial_server(free_port())
         try:
             with sync_playwright() as p, tempfile.TemporaryDirectory() as profile:
                 ctx = p.chromium.launch_persistent_context(

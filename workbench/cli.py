@@ -10,7 +10,8 @@ import argparse
 import json
 import math
 import sys
-from typing import TYPE_CHECKING, Any, NoReturn, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
@@ -349,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("serve", help="serve the browser workbench (the default command)")
-    s.add_argument("--preset", default=None, help="a preset file or shipped preset name (default: presets/default.toml)")
+    s.add_argument("--preset", default=None,
+                   help="a preset file or shipped preset name (default: presets/default.toml)")
     s.add_argument("--host", default="127.0.0.1",
                    help="interface to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
     s.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")

@@ -28,9 +28,10 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 from workbench._data import package_dir
 from workbench.figures import FIGURE_TITLES, mission_figures
@@ -350,7 +351,7 @@ def _manifest(batch: "MissionBatch", others: Sequence["MissionBatch"], result: S
         "title": f"Aerial Docking Workbench — {sc.name or 'mission'}",
         "scenario": {"name": sc.name, "description": sc.description, "file": "scenario.toml",
                      "strategy": sc.mission.strategy, "seed": int(batch.seeds[run])},
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "workbench_version": __version__,
         "verdict": verdict(batch, run=run),
         "figures": figures,

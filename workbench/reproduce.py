@@ -15,13 +15,14 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench.export import STATIC_DIR, write_images
+from workbench.export import HTML_CONFIG, STATIC_DIR, write_images
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -334,6 +335,7 @@ def experiment_literal() -> tuple[list[Row], dict[str, Any]]:
     for d in LITERAL_SEPARATIONS:
         follower = leader[0] + d * bearing
         plan = plan_interception(follower, leader, vel, w1=w1, w2=w2, r_s=r_s, q=1.0)
+        assert plan.packed is not None  # planned with paths
         s_vec = plan.packed[0, 9:12]
         j_star = float(plan.cost[0])
         j_check = functional_value(interception_relative(plan, 0), t_i=float(plan.t_i[0]), t_f=float(plan.t_f[0]),
@@ -451,7 +453,7 @@ def reproduce(
             written += [f"figures/{p.name}" for _, p, _ in jobs]
     seconds = time.perf_counter() - t_start
     meta = {
-        "generated": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "generated": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "seeds": seeds, "seed_list": [int(s) for s in seed_list], "seconds": seconds,
     }
     report = {
@@ -498,7 +500,7 @@ def _report_html(rows: list[Row], figs: dict[str, tuple[str, "go.Figure"]], meta
         for r in rows)
     fig_divs = "\n".join(
         f'<figure class="card" id="figure-{esc(name)}">'
-        f'{_fluid(fig).to_html(full_html=False, include_plotlyjs=False, config={"displaylogo": False, "responsive": True})}'
+        f'{_fluid(fig).to_html(full_html=False, include_plotlyjs=False, config=HTML_CONFIG)}'
         f'<figcaption><span class="caption">{esc(title)}</span><span class="links">'
         f'<a href="figures/{esc(name)}.html">HTML</a>'
         + ("" if image_error else f'<a href="figures/{esc(name)}.png">PNG</a><a href="figures/{esc(name)}.svg">SVG</a>')
@@ -525,7 +527,8 @@ number in "ours" comes from this run (also in <a href="report.json">report.json<
 <div id="notices">{notice}</div>
 <main>
 <section><h2>Paper vs ours</h2><div class="table-wrap"><table id="report-table">
-<thead><tr><th class="text">figure</th><th class="text">quantity</th><th class="text">paper</th><th class="text">ours</th><th class="text">how to read it</th></tr></thead>
+<thead><tr><th class="text">figure</th><th class="text">quantity</th><th class="text">paper</th>
+<th class="text">ours</th><th class="text">how to read it</th></tr></thead>
 <tbody>
 {body_rows}
 </tbody></table></div></section>

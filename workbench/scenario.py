@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 from workbench._data import package_dir
 from workbench.errors import ParameterError
@@ -221,7 +222,8 @@ class Scenario:
                 updates[key] = value
                 continue
             if key not in _SECTIONS:
-                raise ScenarioError(key, value, "a known section: " + ", ".join(list(_SECTIONS) + ["name", "description"]))
+                known = ", ".join([*_SECTIONS, "name", "description"])
+                raise ScenarioError(key, value, "a known section: " + known)
             if not isinstance(value, Mapping):
                 raise ScenarioError(key, value, f"a table of {key} settings")
             updates[key] = _build_section(key, _SECTIONS[key], value, getattr(base, key))
@@ -277,9 +279,11 @@ class Scenario:
                 "mission.replan_period", m.replan_period, f"a multiple of the physics step 1/{m.physics_rate:g} s"
             )
         if self.estimator.sensor_rate > m.physics_rate:
-            raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate, f"≤ mission.physics_rate = {m.physics_rate:g}")
+            raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate,
+                                f"≤ mission.physics_rate = {m.physics_rate:g}")
         if self.estimator.n_l_max > self.estimator.particles:
-            raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max, f"≤ estimator.particles = {self.estimator.particles}")
+            raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max,
+                                f"≤ estimator.particles = {self.estimator.particles}")
 
     # --- output -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -32,10 +32,11 @@ import math
 import os
 import sys
 import time
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator, Mapping, Sequence, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -282,17 +283,17 @@ def plan_sweep(
     points: list[dict[str, float | int]] = []
     scenarios: list[Scenario] = []
     for combo in itertools.product(*(a.values for a in axes)):
-        values = {a.key: v for a, v in zip(axes, combo)}
+        point = {a.key: v for a, v in zip(axes, combo)}
         data: dict[str, dict[str, Any]] = {}
-        for key, v in values.items():
+        for key, v in point.items():
             section, name = key.split(".")
             data.setdefault(section, {})[name] = v
         try:
             scenarios.append(Scenario.from_dict(data, base=base))
         except ScenarioError as exc:
-            where = ", ".join(f"{k}={v:g}" for k, v in values.items())
+            where = ", ".join(f"{k}={v:g}" for k, v in point.items())
             raise ScenarioError(exc.name, exc.value, f"{exc.allowed} (at grid point {where})") from None
-        points.append(values)
+        points.append(point)
     return SweepPlan(base=base, axes=tuple(axes), n_seeds=seeds, points=tuple(points), scenarios=tuple(scenarios))
 
 
@@ -417,7 +418,8 @@ def check_out_dir(out: Path, plan: SweepPlan) -> bool:
         if stored.get("kind") != MANIFEST_KIND:
             raise ValueError
     except (OSError, ValueError, AttributeError):
-        raise SweepError(f"--out {out}: {MANIFEST_NAME} is not a sweep manifest; give a new or empty directory") from None
+        raise SweepError(
+            f"--out {out}: {MANIFEST_NAME} is not a sweep manifest; give a new or empty directory") from None
     mine, theirs = manifest_identity(plan.manifest()), manifest_identity(stored)
     if mine != theirs:
         names = {"scenario_toml": "preset/--set", "vary": "--vary", "seeds": "--seeds"}
@@ -476,7 +478,8 @@ def check_address(address: str) -> None:
         if proto != "inproc":
             parse_host_port(loc)
     except (ValueError, TypeError) as exc:
-        raise SweepError(f"--scheduler {address!r} is not a scheduler address ({exc}); expected tcp://host:port") from None
+        raise SweepError(
+            f"--scheduler {address!r} is not a scheduler address ({exc}); expected tcp://host:port") from None
 
 
 @contextmanager
@@ -502,7 +505,8 @@ def open_client(
             client = Client(scheduler, timeout=timeout, set_as_default=False)
         except Exception as exc:  # OSError, TimeoutError, ValueError (bad address) ...
             reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-            raise SweepError(f"--scheduler {scheduler}: cannot reach a Dask scheduler within {timeout:g} s ({reason})") from None
+            raise SweepError(
+                f"--scheduler {scheduler}: cannot reach a Dask scheduler within {timeout:g} s ({reason})") from None
         try:
             yield client
         finally:
@@ -676,7 +680,8 @@ def assemble(plan: SweepPlan, done: Mapping[tuple[int, int], Mapping[str, Any]])
         for seed in plan.seeds:
             mission = done.get((point, int(seed)))
             if mission is None:
-                raise SweepError(f"grid point {point} seed {int(seed)} is missing from {BATCH_DIR}/; re-run to complete")
+                raise SweepError(
+                    f"grid point {point} seed {int(seed)} is missing from {BATCH_DIR}/; re-run to complete")
             row: dict[str, Any] = {"point": point, **values, "seed": int(seed)}
             row.update((k, v) for k, v in mission.items() if k != "seed")
             rows.append(row)
@@ -787,7 +792,7 @@ def make_figures(plan: SweepPlan, rows: Sequence[Mapping[str, Any]]) -> dict[str
         figs["time_to_dock"] = fig
         return figs
     ax, ay = axes
-    xs, ys = [f"{v:g}" for v in ax.values], [f"{v:g}" for v in ay.values]
+    x_labels, y_labels = [f"{v:g}" for v in ax.values], [f"{v:g}" for v in ay.values]
     for name, title, fmt, cbar in (
         ("success_rate", f"Success rate ({per_cell} missions per cell{pooled_note})", ".2f", "success rate"),
         ("time_to_dock", f"Median time to dock, s (docked missions{pooled_note})", ".2f", "s"),
@@ -795,7 +800,7 @@ def make_figures(plan: SweepPlan, rows: Sequence[Mapping[str, Any]]) -> dict[str
         key = "success" if name == "success_rate" else "ttd"
         z = [[stats[(vx, vy)][key] if stats[(vx, vy)][key] is not None else float("nan")
               for vx in ax.values] for vy in ay.values]
-        heat = go.Heatmap(x=xs, y=ys, z=z, colorbar=dict(title=cbar), texttemplate=f"%{{z:{fmt}}}",
+        heat = go.Heatmap(x=x_labels, y=y_labels, z=z, colorbar=dict(title=cbar), texttemplate=f"%{{z:{fmt}}}",
                           colorscale="Viridis", reversescale=(name == "time_to_dock"),
                           **({"zmin": 0.0, "zmax": 1.0} if name == "success_rate" else {}))
         fig = go.Figure(heat)
@@ -898,7 +903,8 @@ def run_sweep(
     if workers is not None and (isinstance(workers, bool) or workers < 1):
         raise SweepError(f"--workers must be an integer ≥ 1, got {workers!r}")
     if workers is not None and scheduler is not None:
-        raise SweepError("--workers sizes the embedded cluster; with --scheduler the cluster's own workers run the sweep")
+        raise SweepError(
+            "--workers sizes the embedded cluster; with --scheduler the cluster's own workers run the sweep")
     if batch_size is not None and (isinstance(batch_size, bool) or batch_size < 1):
         raise SweepError(f"--batch-size must be an integer ≥ 1, got {batch_size!r}")
     plan = plan_sweep(preset, vary=vary, seeds=seeds, overrides=overrides)

@@ -104,11 +104,12 @@ class SceneData:
 
     def candidates(self, k: int) -> np.ndarray | None:
         """Candidate paths of re-plan ``k`` as line segments (float32), None when none."""
-        if not 0 <= k < len(self.candidate_paths) or self.candidate_paths[k] is None:
+        paths = self.candidate_paths[k] if 0 <= k < len(self.candidate_paths) else None
+        if paths is None:
             return None
         key = ("cand", k)
         if key not in self._memo:
-            self._memo[key] = segments(samples(self.candidate_paths[k], CANDIDATE_SAMPLES)).astype(np.float32)
+            self._memo[key] = segments(samples(paths, CANDIDATE_SAMPLES)).astype(np.float32)
         return self._memo[key]
 
     def plan(self, j: int) -> np.ndarray:

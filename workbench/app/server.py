@@ -18,9 +18,10 @@ import math
 import threading
 import time
 from collections import deque
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Generic, Iterator, Literal, Sequence, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, Literal, TypeVar
 
 import numpy as np
 import viser
@@ -357,7 +358,7 @@ class Workbench:
                     names = self.preset_names()
                     if list(self._preset.options) != names:
                         self._preset.options = names
-                    self._preset.value = label
+                    self._preset.value = label  # type: ignore[misc]  # viser 1.1 types .value as read-only
             finally:
                 self._suppress -= 1
         self._submit("preset", move_camera=True)
@@ -588,7 +589,8 @@ class Workbench:
                 self._notify(title, body, color=color)
             return None
         try:
-            return client.add_notification(title=title, body=body, color=color, loading=loading,
+            # viser types the colour as a Literal of names; ours are those names, as plain str
+            return client.add_notification(title=title, body=body, color=color, loading=loading,  # type: ignore[call-overload]
                                            with_close_button=not loading, auto_close_seconds=auto_close)
         except Exception as exc:
             log.debug("workbench: notification not delivered: %s", exc)
@@ -631,7 +633,7 @@ class Workbench:
             if playing:
                 d = self.scene.data
                 if d is not None and self.gui_time.value >= d.t_end - 1e-6:
-                    self.gui_time.value = 0.0
+                    self.gui_time.value = 0.0  # type: ignore[misc]
                 self._play_thread = threading.Thread(target=self._play_loop, name="workbench-playback", daemon=True)
                 self._play_thread.start()
         if not playing and previous is not None and previous is not threading.current_thread():
@@ -650,7 +652,7 @@ class Workbench:
                 d = self.scene.data
                 t_end = d.t_end if d is not None else 0.0
                 t = min(float(self.gui_time.value) + (now - last) * speed, t_end)
-                self.gui_time.value = round(t, 3)  # its callback moves the scene
+                self.gui_time.value = round(t, 3)  # type: ignore[misc]  # its callback moves the scene
                 if t >= t_end:
                     self.set_playing(False)
             except Exception as exc:
@@ -710,7 +712,7 @@ class Workbench:
                 self.scene.show(data, t)
                 self.gui_time.max = max(round(t_end, 2), 0.02)
                 if float(self.gui_time.value) != t:
-                    self.gui_time.value = t  # its callback finds the scene already at t
+                    self.gui_time.value = t  # type: ignore[misc]  # its callback finds the scene already at t
                 self.gui_verdict.content = verdict_text(batch)
                 self.gui_status.content = ""
                 self.gui_metrics.content = metrics_markdown(batch)
@@ -767,7 +769,8 @@ class Workbench:
         self.notifications.append((title, body, color))
         for client in self.server.get_clients().values():
             try:
-                client.add_notification(title=title, body=body, color=color, auto_close_seconds=10.0)
+                client.add_notification(title=title, body=body, color=color,  # type: ignore[call-overload]
+                                        auto_close_seconds=10.0)
             except Exception as exc:  # a tab closing right now
                 log.debug("workbench: notification not delivered: %s", exc)
 
@@ -779,14 +782,14 @@ class Workbench:
         position, look_at = camera
         cam = self.server.initial_camera
         cam.up = (0.0, 0.0, 1.0)
-        cam.position = tuple(float(x) for x in position)
-        cam.look_at = tuple(float(x) for x in look_at)
+        cam.position = np.asarray(position, dtype=np.float64)
+        cam.look_at = np.asarray(look_at, dtype=np.float64)
         if move_clients:
             for client in self.server.get_clients().values():
                 try:
                     client.camera.up_direction = (0.0, 0.0, 1.0)
-                    client.camera.position = tuple(float(x) for x in position)
-                    client.camera.look_at = tuple(float(x) for x in look_at)
+                    client.camera.position = np.asarray(position, dtype=np.float64)
+                    client.camera.look_at = np.asarray(look_at, dtype=np.float64)
                 except Exception as exc:
                     log.debug("workbench: camera not moved: %s", exc)
 

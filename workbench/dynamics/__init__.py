@@ -1,4 +1,4 @@
-"""Multirotor vehicle parameters and 6-DOF rigid-body dynamics (SPEC §6)."""
+"""Multirotor vehicle parameters and 6-DOF rigid-body dynamics (docs/model.md#vehicle)."""
 
 from workbench.dynamics.rigid_body import (
     STATE_SIZE,

@@ -1,4 +1,4 @@
-"""6-DOF multirotor rigid body (SPEC §6): fixed-step RK4 in numba, batched on a leading axis.
+"""6-DOF multirotor rigid body (docs/model.md#vehicle): fixed-step RK4 in numba, batched on a leading axis.
 
 State row (float64, length `STATE_SIZE` = 13), world frame ENU, z up:
 
@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 from numba import njit, prange
+from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
 from workbench.dynamics.vehicle import (
@@ -365,8 +366,8 @@ def trim_attitude(
 
 def trim_state(
     params: VehicleParams,
-    position: np.ndarray,
-    velocity: np.ndarray | None = None,
+    position: ArrayLike,
+    velocity: ArrayLike | None = None,
     *,
     yaw: float = 0.0,
 ) -> np.ndarray:

@@ -1,7 +1,7 @@
-"""Multirotor vehicle parameters (SPEC §6), packed into a flat array for numba kernels.
+"""Multirotor vehicle parameters (docs/model.md#vehicle), packed into a flat array for numba kernels.
 
 Defaults are the public Freyja simulator's values for the paper's vehicle, except the
-drag coefficient (SPEC §6: Freyja's 0.25 N/(m/s)² caps level flight near 5 m/s at 35°
+drag coefficient (Freyja's 0.25 N/(m/s)² caps level flight near 5 m/s at 35°
 tilt; the workbench default is 0.1).
 
 Packed layout (`VehicleParams.pack`, float64, length `N_PARAMS`):

@@ -1,4 +1,4 @@
-"""Leader state estimation (SPEC §3): observations, estimators, planner hypotheses.
+"""Leader state estimation (docs/model.md#leader-estimation): observations, estimators, planner hypotheses.
 
 * `observations` — constant-velocity leader track and noisy position/velocity
   observations, one rng stream per run.
@@ -11,9 +11,9 @@ a run gives identical numbers alone or inside a batch.
 """
 
 from workbench.estimation.hypotheses import (
-    ParticleEstimator,
     Hypotheses,
     HypothesisParams,
+    ParticleEstimator,
     hypothesis_set,
     select_hypotheses,
 )

@@ -18,8 +18,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.estimation.hypotheses import HypothesisParams, hypothesis_set as top_hypotheses
-from workbench.estimation.observations import observe, observation_times, rng_states
+from workbench.estimation.hypotheses import HypothesisParams
+from workbench.estimation.hypotheses import hypothesis_set as top_hypotheses
+from workbench.estimation.observations import observation_times, observe, rng_states
 from workbench.estimation.paper_model import PaperModel, PaperModelParams
 from workbench.estimation.particle_filter import FilterParams, ParticleFilter
 from workbench.rng import STREAM_ESTIMATOR, STREAM_SENSOR
@@ -89,6 +90,7 @@ class Estimator:
         self._alive = np.arange(self.n_runs)  # runs the estimator still tracks
         self._t_est = 0.0  # time the estimator's positions refer to, s
         self._t_seen = 0.0  # last sensor instant digested, s
+        self._sensor_alive: np.ndarray | None = None  # the alive runs' sensor streams
 
     # -- the runner's interface --------------------------------------------------------
     def initialise(self, t: float, truth: np.ndarray) -> None:
@@ -147,7 +149,7 @@ class Estimator:
 
     def _sensor_rng_alive(self) -> np.ndarray:
         """The alive runs' sensor streams, one contiguous array advanced in place."""
-        if getattr(self, "_sensor_alive", None) is None or self._sensor_alive.shape[0] != self._alive.size:
+        if self._sensor_alive is None or self._sensor_alive.shape[0] != self._alive.size:
             self._sensor_alive = np.ascontiguousarray(self.sensor_rng[self._alive])
         return self._sensor_alive
 
@@ -161,6 +163,7 @@ class Estimator:
                 n_l=np.ones(self.n_runs, dtype=np.int64), ml=truth.copy(),
             )
         est = self.filter if self.filter is not None else self.paper
+        assert est is not None  # not "exact"
         hs = top_hypotheses(est, self._hyp_params)
         dt = t - self._t_est
         alive = self._alive
@@ -192,6 +195,7 @@ class Estimator:
         if self._alive.size == 0 or self._alive[0] != 0:
             return np.zeros((0, 3)), np.zeros(0)  # run 0 has ended and is no longer tracked
         est = self.filter if self.filter is not None else self.paper
+        assert est is not None  # not "exact"
         parts = np.asarray(est.particles[0])
         w = np.asarray(est.weights[0])
         if hasattr(est, "count"):

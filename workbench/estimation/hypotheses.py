@@ -1,4 +1,4 @@
-"""The planner's hypothesis set 𝕃 (SPEC §3, paper §III-C), fixed-shape for batching.
+"""The planner's hypothesis set 𝕃 (docs/model.md#the-hypothesis-set, paper §III-C), fixed-shape for batching.
 
 𝕃 is the ``n_L`` highest-weight hypotheses, ``n_L`` the smallest number of them
 holding ``share`` of the total weight (default 0.9), capped at ``n_L_max``
@@ -15,7 +15,7 @@ What a "hypothesis" and its weight are (the ranking rule):
   however tight the estimate became.  What should shrink is the number of
   *distinct places the leader may be* at the resolution the planner cares
   about.  So particles are merged into cells of size ``resolution`` (default
-  0.3 m: one docking diameter, SPEC's ``r_dock`` being 0.15 m; leader positions
+  0.3 m: one docking diameter, the default ``r_dock`` being 0.15 m; leader positions
   closer than that are one target for the planner) on their *projected* position
   ``L + V · horizon`` (default horizon 2 s: the docking point lies ahead, so a
   velocity error counts as much as a position error).  A cell's weight is the

@@ -1,4 +1,4 @@
-"""Noisy observations of a constant-velocity leader (SPEC §3), batched over runs.
+"""Noisy observations of a constant-velocity leader (docs/model.md#sensor), batched over runs.
 
 The leader flies ``L(t) = L0 + V t``.  A sensor reports the leader's position and
 velocity at a fixed rate with independent Gaussian noise of standard deviation
@@ -12,8 +12,9 @@ only on its own stream, never on the batch it is processed in.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 from numba import njit

@@ -1,4 +1,6 @@
-"""The ``filter`` estimator: a bootstrap particle filter over the leader state (SPEC §3).
+"""The ``filter`` estimator: a bootstrap particle filter over the leader state.
+
+Described in docs/model.md#filter-a-bootstrap-particle-filter-default.
 
 State of a particle: ``(L, V)``, the leader's position *now* (m) and its constant
 velocity (m/s).  Per observation the filter predicts with ``L += V dt``, weights

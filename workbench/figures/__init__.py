@@ -14,7 +14,8 @@ also usable alone:
 from __future__ import annotations
 
 import contextlib
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from workbench.figures import style as st
 from workbench.figures.mission_plots import figure_limits, figure_relative, figure_snap, figure_xy, run_series

@@ -7,7 +7,8 @@ Every number drawn comes from the headless core: the flight log, the plans flown
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, r
     # the leader flies the same line whatever the follower does: draw it as far as any run shows
     lead = max([s, *series], key=lambda x: float(np.sum(x["time"] <= t_show)))
     lkeep = lead["time"] <= t_show
-    for row, k, name in ((1, 0, "x"), (2, 1, "y")):
+    for row, k in ((1, 0), (2, 1)):
         first = row == 1
         data.append(st.line(lead["time"][lkeep], lead["leader_p"][lkeep, k], "leader", st.LEADER, row=row,
                             legend=first, group="L"))

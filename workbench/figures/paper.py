@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,7 +17,7 @@ if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
 
 
-def figure_snap_seeds(per_seed: Mapping[str, Sequence[float]], seeds: Sequence[int], *,
+def figure_snap_seeds(per_seed: Mapping[str, Sequence[float]], seeds: Sequence[int] | np.ndarray, *,
                       paper: Mapping[str, float] | None = None) -> "go.Figure":
     """Aggregated |snap_xy| (time-mean, m/s⁴) per seed and strategy, with the paper's values dashed."""
     data: list[dict[str, Any]] = []

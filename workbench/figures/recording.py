@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import contextlib
 import math
-import socket
 import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Iterator
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from workbench._net import free_port
 from workbench.figures.mission_plots import run_series
 from workbench.figures.paths import samples, segments, switch_points
 from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB, weight_colors
@@ -30,11 +31,9 @@ if TYPE_CHECKING:
 REPLAN_RGB = (30, 30, 30)
 
 
-def free_port() -> int:
-    """A TCP port that is free on 127.0.0.1 right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+def _xyz(v: Any) -> tuple[float, float, float]:
+    """A 3-vector as the plain float triple viser's scene API takes."""
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
 _quiet_lock = threading.Lock()
@@ -151,8 +150,8 @@ def record_mission(batch: "MissionBatch", *, run: int = 0, fps: float = 20.0, ho
         span_xy = float(np.linalg.norm(hi[:2] - lo[:2]))
         look = centre
         eye = look + np.array([-0.08 * span_xy, -0.5 * span_xy - 3.0, 0.38 * span_xy + 2.0])
-        server.initial_camera.position = tuple(float(v) for v in eye)
-        server.initial_camera.look_at = tuple(float(v) for v in look)
+        server.initial_camera.position = _xyz(eye)
+        server.initial_camera.look_at = _xyz(look)
         server.initial_camera.fov = math.radians(55.0)
 
         events = _events(batch, run)
@@ -172,7 +171,7 @@ def record_mission(batch: "MissionBatch", *, run: int = 0, fps: float = 20.0, ho
             follower.wxyz = tuple(float(v) for v in s["follower_q"][row])
             leader.position = tuple(float(v) for v in lp[row])
             leader.wxyz = tuple(float(v) for v in s["leader_q"][row])
-            dock.position = tuple(float(v) for v in lp[row] + off)
+            dock.position = _xyz(lp[row] + off)
             if k and (k % trail_every == 0 or k == n_frames - 1) and row > trail_start:
                 scene.add_line_segments(f"/trail/{k:05d}", _segments(fp[trail_start: row + 1]),
                                         colors=FOLLOWER_RGB, thickness=4.0, thickness_units="screen")
@@ -181,7 +180,7 @@ def record_mission(batch: "MissionBatch", *, run: int = 0, fps: float = 20.0, ho
         m = batch.metrics[run]
         text = (f"docked at t = {m['time_to_dock']:.2f} s, contact {m['contact_speed']:.2f} m/s" if m["docked"]
                 else f"not docked ({m['status']}), closest {m['miss_distance']:.2f} m")
-        scene.add_label("/verdict", text, position=tuple(float(v) for v in fp[-1] + np.array([0.0, 0.0, 1.5])))
+        scene.add_label("/verdict", text, position=_xyz(fp[-1] + np.array([0.0, 0.0, 1.5])))
         rec.insert_sleep(hold_s)
         return rec.serialize()
 
@@ -213,9 +212,9 @@ class _Replan:
                                     thickness=4.0, thickness_units="screen")
             sw, has = switch_points(self.plan)
             scene.add_icosphere("/replan/switch", radius=0.22, color=SWITCH_RGB, visible=bool(has[0]),
-                                position=tuple(float(v) for v in sw[0]))
+                                position=_xyz(sw[0]))
         scene.add_icosphere(f"/marks/replan{self.index:03d}", radius=0.12, color=REPLAN_RGB,
-                            position=tuple(float(v) for v in self.where))
+                            position=_xyz(self.where))
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,7 +226,7 @@ class _Switch:
 
     def apply(self, server: "viser.ViserServer") -> None:
         server.scene.add_icosphere(f"/marks/switch{self.index:03d}", radius=0.25, color=SWITCH_RGB,
-                                   position=tuple(float(v) for v in self.where))
+                                   position=_xyz(self.where))
 
 
 def _events(batch: "MissionBatch", run: int) -> list[tuple[float, _Replan | _Switch]]:

@@ -7,7 +7,8 @@ from the scenario's start geometry with the leader's state known exactly.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ def figure_weights(scenario: "Scenario", values: Sequence[float] = SWEEP_VALUES)
     gives each path's weights and its corner relative-velocity jump.
     """
     sweeps = weight_sweeps(scenario, values)
-    layout = st.grid_layout(title=f"Weight study (paper Fig 3) — paths from the start of '{scenario.name or 'scenario'}'",
+    name = scenario.name or "scenario"
+    layout = st.grid_layout(title=f"Weight study (paper Fig 3) — paths from the start of '{name}'",
                             titles=list(sweeps), xlabel="x (m)", ylabel="y (m)", height=470)
     data: list[dict[str, Any]] = []
     lead = np.asarray(scenario.leader.start, dtype=np.float64)
@@ -73,6 +75,7 @@ def figure_weights(scenario: "Scenario", values: Sequence[float] = SWEEP_VALUES)
         swept = 0 if label.startswith("c") else 1  # which weight of the pair varies (a: both)
         for k, ((a, b), plan) in enumerate(zip(pairs, plans)):
             color = st.SEQUENCE[(k + 2) % len(st.SEQUENCE)]
+            assert plan.packed is not None  # planned with paths
             pts = samples(plan.packed, 60)[0]
             jump = float(plan.corner_speed_jump[0])
             hover = (f"w1 = {a:g}, w2 = {b:g} m²/s²<br>t_i = {float(plan.t_i[0]):.2f} s, "

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+from numpy.typing import ArrayLike
 
 from workbench.control.attitude import (
     C_BIAS,
@@ -104,7 +105,7 @@ L_BIAS = 40
 N_LOG = 43
 
 
-def straight_line_path(position: np.ndarray, velocity: np.ndarray, *, t0: float = 0.0) -> np.ndarray:
+def straight_line_path(position: ArrayLike, velocity: ArrayLike, *, t0: float = 0.0) -> np.ndarray:
     """Packed path(s) ``x(t) = position + velocity (t − t0)`` that never end.
 
     Args:
@@ -530,7 +531,7 @@ class FlightLog:
         return ~np.isnan(self.data[:, :, L_FP])
 
 
-def _per_run(name: str, value: np.ndarray | None, n_runs: int, width: int) -> np.ndarray:
+def _per_run(name: str, value: ArrayLike | None, n_runs: int, width: int) -> np.ndarray:
     a = np.asarray(value, dtype=np.float64)
     if a.shape == (width,):
         a = np.broadcast_to(a, (n_runs, width))
@@ -605,12 +606,12 @@ class FlightBatch:
 
     def __init__(
         self,
-        follower_position: np.ndarray,
-        leader_position: np.ndarray,
-        leader_velocity: np.ndarray,
+        follower_position: ArrayLike,
+        leader_position: ArrayLike,
+        leader_velocity: ArrayLike,
         *,
         n_runs: int | None = None,
-        follower_velocity: np.ndarray | None = None,
+        follower_velocity: ArrayLike | None = None,
         follower: VehicleParams | Sequence[VehicleParams] | None = None,
         leader: VehicleParams | Sequence[VehicleParams] | None = None,
         follower_state: np.ndarray | None = None,
@@ -767,14 +768,14 @@ class FlightBatch:
         else:
             self.paths[runs, FOLLOWER] = p
 
-    def stop(self, runs: np.ndarray) -> None:
+    def stop(self, runs: ArrayLike) -> None:
         """Mark still-active runs as `STATUS_STOPPED` (e.g. on a time limit).
 
         Args:
             runs: Run indices or bool mask.
         """
         sel = np.zeros(self.n_runs, dtype=bool)
-        sel[runs] = True
+        sel[np.asarray(runs)] = True
         self.status[sel & self.active] = STATUS_STOPPED
 
     def advance(self, n_steps: int) -> FlightLog:

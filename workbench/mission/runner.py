@@ -10,8 +10,8 @@ its seed (`workbench.rng`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -30,7 +30,13 @@ from workbench.mission.flight import (
 from workbench.mission.metrics import run_metrics, summarise
 from workbench.planning import FollowerLimits
 from workbench.scenario import Scenario
-from workbench.selection import MODE_COMMITTED, MODE_KEPT, PlannerSettings, ReplanRecord, SelectionSettings, select_paths
+from workbench.selection import (
+    MODE_KEPT,
+    PlannerSettings,
+    ReplanRecord,
+    SelectionSettings,
+    select_paths,
+)
 
 END_NAMES = {
     STATUS_ACTIVE: "flying",
@@ -192,6 +198,7 @@ def run_missions(
         if first:
             approach = _approach_per_run(scenario, flight.follower_state[:, :3], hyp.ml)
         active = flight.active.copy()
+        assert approach is not None  # set at the first re-plan
         new_paths, committed_now, record = select_paths(
             t, flight.follower_state[:, :3].copy(), flight.follower_state[:, 3:6].copy(),
             hyp.positions, hyp.velocities, hyp.weights, hyp.valid, hyp.n_l, hyp.ml,
@@ -207,7 +214,7 @@ def run_missions(
         fresh = active & ~np.isnan(new_paths[:, 0])
         if fresh.any():
             flight.set_follower_paths(new_paths[fresh], runs=np.flatnonzero(fresh))
-            for r in np.flatnonzero(fresh):
+            for r in np.flatnonzero(fresh).tolist():
                 path_times[r].append(t)
                 paths[r].append(new_paths[r].copy())
         n = min(period_steps, total_steps - step)

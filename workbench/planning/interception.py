@@ -17,11 +17,12 @@ limits (``|u0| → 0``, tiny or huge arguments) have no 0/0 and no cancellation.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
 from workbench.errors import ParameterError, require_finite, require_positive_finite
@@ -339,7 +340,8 @@ def _as_batch3(name: str, value: object) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-ApproachSpec = Literal["los", "behind"] | Sequence[float] | np.ndarray
+ApproachSpec = str | ArrayLike
+"""``"los"``, ``"behind"`` or a direction vector (checked when planning)."""
 
 
 def _approach(approach: ApproachSpec, n: int) -> tuple[int, np.ndarray]:
@@ -447,7 +449,7 @@ class InterceptionPlan:
         t_f = p[:, 2:3]
         return np.where(tt < t_i, 1, np.where(tt < t_f, 2, 3)).astype(np.int8)
 
-    def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, *, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the absolute path at relative times ``t``.
 
         Args:
@@ -507,9 +509,9 @@ def validate_weights(*, w1: float, w2: float, r_s: float, q: float) -> tuple[flo
 
 
 def plan_interception(
-    follower: Sequence[float] | np.ndarray,
-    leaders: np.ndarray,
-    leader_velocities: np.ndarray,
+    follower: ArrayLike,
+    leaders: ArrayLike,
+    leader_velocities: ArrayLike,
     *,
     w1: float,
     w2: float,
@@ -518,7 +520,7 @@ def plan_interception(
     approach: ApproachSpec = "los",
     docking_offset: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
     follower_velocity: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0),
-    inside: Literal["direct", "exact"] = "direct",
+    inside: str = "direct",
     limits: FollowerLimits | None = None,
     t0: float = 0.0,
     paths: bool = True,

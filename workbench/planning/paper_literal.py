@@ -1,4 +1,4 @@
-"""The paper's own solution (its eqs 7–14), for side-by-side comparison (SPEC §2).
+"""The paper's own solution (its eqs 7–14), for side-by-side comparison (docs/method.md#paper-literal-mode).
 
 The paper puts both phases on the family ``u = C1 e^{−t/√2} + C2 e^{t/√2}`` of its
 (incorrectly summed) Euler–Lagrange equation and fixes the constants with eqs 9–14.
@@ -17,10 +17,11 @@ solutions can be scored on the same cost.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import root
 
 from workbench.errors import ParameterError, require_positive_finite
@@ -28,11 +29,11 @@ from workbench.planning.interception import InterceptionPlan
 
 _K = 1.0 / math.sqrt(2.0)
 PAPER_ROOT_GUESS = (-1.0, 1.0, -1.0, 1.0, 2.0, 2.0)
-"""SPEC §2's initial guess (C1, C2, C3, C4, t_i, t_f) for the general root solve."""
+"""The initial guess (C1, C2, C3, C4, t_i, t_f) of the general root solve (docs/method.md#paper-literal-mode)."""
 
 
 def paper_literal_closed_form(
-    u0_norm: np.ndarray | float, *, w1: float, w2: float, r_s: float
+    u0_norm: ArrayLike, *, w1: float, w2: float, r_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Closed-form solution of the paper's eqs 9–14 (typos fixed), 1-D.
 
@@ -133,7 +134,7 @@ def paper_literal_root_solve(
 ) -> tuple[bool, np.ndarray]:
     """General root solve (scipy ``root``, hybr) of eqs 9–14: the closed form's cross-check.
 
-    From SPEC's guess hybr stalls on some large separations (|u0| ≳ 13 m); with
+    From that initial guess hybr stalls on some large separations (|u0| ≳ 13 m); with
     ``continuation`` it then walks the start out from 1 m past the safety point,
     reusing each root as the next guess, which still uses no closed form.
 
@@ -185,7 +186,7 @@ class PaperLiteralPlan:
     def s(self) -> np.ndarray:
         return -self.r_s * self.axis
 
-    def relative(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+    def relative(self, t: ArrayLike, *, order: int = 0) -> np.ndarray:
         """``d^order e / dt^order`` at relative times ``t`` (s), (N, M, 3); zero where no solution."""
         tt = np.maximum(np.atleast_1d(np.asarray(t, dtype=np.float64)), 0.0)[None, :]
         c = self.constants
@@ -203,7 +204,7 @@ class PaperLiteralPlan:
         xi = np.where(self.exists[:, None], xi, 0.0)
         return xi[:, :, None] * self.axis[:, None, :]
 
-    def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, *, order: int = 0) -> np.ndarray:
         """Absolute path derivative ``order`` at relative times ``t`` (s), (N, M, 3)."""
         tt = np.maximum(np.atleast_1d(np.asarray(t, dtype=np.float64)), 0.0)[None, :, None]
         rel = self.relative(t, order=order)
@@ -215,9 +216,9 @@ class PaperLiteralPlan:
 
 
 def paper_literal_plan(
-    follower: Sequence[float] | np.ndarray,
-    leaders: np.ndarray,
-    leader_velocities: np.ndarray,
+    follower: ArrayLike,
+    leaders: ArrayLike,
+    leader_velocities: ArrayLike,
     *,
     w1: float,
     w2: float,
@@ -274,7 +275,7 @@ def functional_value(
     q: float = 1.0,
     nodes: int = 96,
 ) -> float:
-    """The functional J of SPEC §2 evaluated on a path, by Gauss–Legendre quadrature.
+    """The functional J (docs/method.md#the-cost-functional) evaluated on a path, by Gauss–Legendre quadrature.
 
     Gauss nodes are interior to each phase, so the velocity jump at ``t_i`` is never
     sampled on the wrong side, and the quadrature converges exponentially on the

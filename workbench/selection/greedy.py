@@ -233,6 +233,7 @@ def select_paths(
     chosen = np.argmin(scored, axis=1)
     has = np.isfinite(scored[np.arange(r_runs), chosen])
     selected = np.where(has, chosen, -1)
+    assert plan.packed is not None  # planned with paths
     paths_all = plan.packed.reshape(r_runs, n, PATH_SIZE)
     new_paths = np.full((r_runs, PATH_SIZE), np.nan)
     new_paths[has] = paths_all[np.arange(r_runs)[has], chosen[has]]
