@@ -83,6 +83,7 @@ def test_flown_jerk_is_the_derivative_of_the_flown_acceleration() -> None:
                      physics_dt=1 / 500, r_dock=1e-6)
     plan = plan_interception([-3.0, -2.0, 10.0], np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]),
                              w1=1.5, w2=1.8, r_s=1.5)
+    assert plan.packed is not None
     fb.set_follower_paths(plan.packed[0])
     log = fb.advance(1500)
     a = log.follower_a[0]
@@ -154,6 +155,7 @@ def test_first_plan_arrival_of_a_straight_final_phase() -> None:
     # inside R_s the order-1 plan is a straight relative line at √w2
     plan = plan_interception([-1.0, 0.0, 10.0], np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]),
                              w1=1.5, w2=1.8, r_s=1.5, t0=2.0)
+    assert plan.packed is not None
     t = first_plan_arrival(plan.packed[0], 0.15)
     assert t == pytest.approx(2.0 + (1.0 - 0.15) / math.sqrt(1.8), abs=1e-6)
 

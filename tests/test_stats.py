@@ -32,8 +32,8 @@ def test_missing_values_drop_the_pair_and_booleans_are_rates() -> None:
 
 
 def test_paired_metrics_per_key() -> None:
-    a = [{"x": 1.0, "y": None}, {"x": 2.0, "y": 1.0}]
-    b = [{"x": 0.0, "y": 0.0}, {"x": 1.0, "y": 3.0}]
+    a: list[dict] = [{"x": 1.0, "y": None}, {"x": 2.0, "y": 1.0}]
+    b: list[dict] = [{"x": 0.0, "y": 0.0}, {"x": 1.0, "y": 3.0}]
     out = paired_metrics(a, b, ["x", "y"])
     assert out["x"].diff == 1.0 and out["y"].n == 1 and out["y"].diff == -2.0
     assert out["x"].as_dict()["n"] == 2

@@ -15,7 +15,7 @@ The smooth paths (orders 2 and 3) are tested in tests/test_symbolic_smooth.py.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import mpmath
 import numpy as np

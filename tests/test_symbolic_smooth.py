@@ -194,6 +194,7 @@ def _typed_momenta_energy(
 ) -> tuple[tuple[sp.Expr, ...], sp.Expr]:
     """The momenta and energy of one axis, derived by hand (u = [u, u', …, u^(6)])."""
     c = d.c
+    p: tuple[Any, ...]
     if d.order == 2:
         p = (2 * c[0] * u[1] - 2 * c[1] * u[3], 2 * c[1] * u[2])
         energy = c[0] * u[1] ** 2 - 2 * c[1] * u[1] * u[3] + c[1] * u[2] ** 2 - w - q * u[0] ** 2
@@ -576,9 +577,9 @@ def _multiple_shooting(
         x = system.solve(n_unknowns)
         z1[a] = x[: n * (n1 + 1)].reshape(n1 + 1, n)
         z2[a] = x[n * (n1 + 1) :].reshape(n2 + 1, n)
-    cost = 0.0
+    cost: Any = 0.0
     for a_k, z, h, qk, w in ((a1, z1, h1, case["q"], case["w1"]), (a2, z2, h2, 0.0, case["w2"])):
-        nodes = np.stack([expm(a_k * (x + 1.0) * h / 2.0) for x in _XG])
+        nodes = np.stack([expm(a_k * (xg + 1.0) * h / 2.0) for xg in _XG])
         zn = np.einsum("oij,asj->asoi", nodes, z[:, :-1])  # (axes, segments, nodes, n)
         lag = fns.lagrangian(zn, weights, qk).sum(axis=0) + w
         cost += float((lag @ _WG).sum()) * h / 2.0

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping
+from typing import Any
 
 from workbench._data import package_dir
 from workbench.errors import ParameterError
@@ -244,7 +245,8 @@ class Scenario:
                 updates[key] = value
                 continue
             if key not in _SECTIONS:
-                raise ScenarioError(key, value, "a known section: " + ", ".join(list(_SECTIONS) + ["name", "description"]))
+                known = ", ".join([*_SECTIONS, "name", "description"])
+                raise ScenarioError(key, value, "a known section: " + known)
             if not isinstance(value, Mapping):
                 raise ScenarioError(key, value, f"a table of {key} settings")
             updates[key] = _build_section(key, _SECTIONS[key], value, getattr(base, key))
@@ -300,14 +302,16 @@ class Scenario:
                 "mission.replan_period", m.replan_period, f"a multiple of the physics step 1/{m.physics_rate:g} s"
             )
         if self.estimator.sensor_rate > m.physics_rate:
-            raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate, f"≤ mission.physics_rate = {m.physics_rate:g}")
+            raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate,
+                                f"≤ mission.physics_rate = {m.physics_rate:g}")
         p = self.planner
         if p.order == 2 and not p.c2 > 0.0:
             raise ScenarioError("planner.c2", p.c2, "> 0 for planner.order = 2")
         if p.order == 3 and not p.c3 > 0.0:
             raise ScenarioError("planner.c3", p.c3, "> 0 for planner.order = 3")
         if self.estimator.n_l_max > self.estimator.particles:
-            raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max, f"≤ estimator.particles = {self.estimator.particles}")
+            raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max,
+                                f"≤ estimator.particles = {self.estimator.particles}")
 
     # --- output -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -101,9 +101,10 @@ class Selection:
 class PlanBatch(Protocol):
     """What every planner returns for N (run, hypothesis) pairs (times relative to ``t0``)."""
 
-    t0: float
-    packed: np.ndarray | None
-
+    @property
+    def t0(self) -> float: ...
+    @property
+    def packed(self) -> np.ndarray | None: ...
     @property
     def t_i(self) -> np.ndarray: ...
     @property

@@ -9,8 +9,8 @@ left out of that metric's pairs, and the count of pairs is reported with it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from scipy import stats as _st

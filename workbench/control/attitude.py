@@ -48,7 +48,6 @@ from workbench.dynamics.vehicle import (
     P_ATT_KP,
     P_ATT_N,
     P_DRAG_MODEL,
-    P_KDRAG,
     P_MASS,
     P_MOTOR_TAU,
     P_TILT,

@@ -49,7 +49,7 @@ from numba import njit
 
 from workbench import GRAVITY
 from workbench.control.attitude import C_A_ACH, C_BIAS, C_OBS_INIT, C_V_PREV
-from workbench.dynamics.vehicle import P_BIAS_TAU, P_DRAG_MODEL, P_KDRAG, P_MASS, P_TMAX
+from workbench.dynamics.vehicle import P_BIAS_TAU, P_DRAG_MODEL, P_MASS, P_TMAX
 
 _G = GRAVITY
 

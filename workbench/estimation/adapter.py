@@ -21,7 +21,7 @@ import numpy as np
 
 from workbench.estimation.hypotheses import HypothesisParams, ParticleEstimator
 from workbench.estimation.hypotheses import hypothesis_set as top_hypotheses
-from workbench.estimation.observations import observe, observation_times, rng_states
+from workbench.estimation.observations import observation_times, observe, rng_states
 from workbench.estimation.paper_model import PaperModel, PaperModelParams
 from workbench.estimation.particle_filter import FilterParams, ParticleFilter
 from workbench.rng import STREAM_ESTIMATOR, STREAM_SENSOR

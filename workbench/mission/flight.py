@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit, prange
+from numpy.typing import ArrayLike
 
 from workbench.control.attitude import (
     C_BIAS,
@@ -61,7 +62,7 @@ from workbench.dynamics.rigid_body import (
 )
 from workbench.dynamics.vehicle import N_PARAMS, P_KDRAG, P_MASS, P_MOTOR_TAU, VehicleParams
 from workbench.errors import ParameterError, require_positive_finite
-from workbench.planning.reference import LINE_T_FINAL, PATH_SIZE, reference_at, straight_line_path
+from workbench.planning.reference import PATH_SIZE, reference_at, straight_line_path
 
 FOLLOWER = 0
 LEADER = 1
@@ -118,7 +119,8 @@ R_RELPOS = 8
 N_RUN_OUT = 11
 
 # Scalar options of one kernel call, entries of its ``opts`` array.
-O_K0, O_NSTEPS, O_DT, O_CONTROL_EVERY, O_LEADER_KIN, O_RDOCK, O_DIVERGE, O_LOG_OFFSET, O_LOG_PERIOD, O_VCONTACT = range(10)
+(O_K0, O_NSTEPS, O_DT, O_CONTROL_EVERY, O_LEADER_KIN, O_RDOCK, O_DIVERGE, O_LOG_OFFSET, O_LOG_PERIOD,
+ O_VCONTACT) = range(10)
 N_OPTS = 10
 
 
@@ -529,7 +531,7 @@ class FlightLog:
         return ~np.isnan(self.data[:, :, L_FP])
 
 
-def _per_run(name: str, value: np.ndarray | None, n_runs: int, width: int) -> np.ndarray:
+def _per_run(name: str, value: ArrayLike | None, n_runs: int, width: int) -> np.ndarray:
     a = np.asarray(value, dtype=np.float64)
     if a.shape == (width,):
         a = np.broadcast_to(a, (n_runs, width))
@@ -606,12 +608,12 @@ class FlightBatch:
 
     def __init__(
         self,
-        follower_position: np.ndarray,
-        leader_position: np.ndarray,
-        leader_velocity: np.ndarray,
+        follower_position: ArrayLike,
+        leader_position: ArrayLike,
+        leader_velocity: ArrayLike,
         *,
         n_runs: int | None = None,
-        follower_velocity: np.ndarray | None = None,
+        follower_velocity: ArrayLike | None = None,
         follower: VehicleParams | Sequence[VehicleParams] | None = None,
         leader: VehicleParams | Sequence[VehicleParams] | None = None,
         follower_state: np.ndarray | None = None,
@@ -809,14 +811,14 @@ class FlightBatch:
         else:
             self.paths[runs, FOLLOWER] = p
 
-    def stop(self, runs: np.ndarray) -> None:
+    def stop(self, runs: ArrayLike) -> None:
         """Mark still-active runs as `STATUS_STOPPED` (e.g. on a time limit).
 
         Args:
             runs: Run indices or bool mask.
         """
         sel = np.zeros(self.n_runs, dtype=bool)
-        sel[runs] = True
+        sel[np.asarray(runs)] = True
         self.status[sel & self.active] = STATUS_STOPPED
 
     def advance(self, n_steps: int) -> FlightLog:

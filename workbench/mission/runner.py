@@ -22,8 +22,8 @@ a per-run stream derived from its seed (`workbench.rng`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
 
 import numpy as np
 

@@ -85,7 +85,7 @@ class DockingPlanner:
             plan: InterceptionPlan = plan_interception(
                 start_position, leaders, leader_velocities, w1=p.w1, w2=p.w2, r_s=p.r_s, q=p.q,
                 approach=approach, docking_offset=p.docking_offset, follower_velocity=start_velocity,
-                inside=p.inside, limits=p.limits, t0=t0,  # type: ignore[arg-type]
+                inside=p.inside, limits=p.limits, t0=t0,
             )
             return plan
         from workbench.planning.smooth import plan_smooth

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 MAX_MODES = 6
 MODE_SIZE = 9
@@ -254,7 +255,7 @@ def pack_order1(
             row[a_grow + 2 * k] = -0.5 * c * uhat[k]
 
 
-def straight_line_path(position: np.ndarray, velocity: np.ndarray, *, t0: float = 0.0) -> np.ndarray:
+def straight_line_path(position: ArrayLike, velocity: ArrayLike, *, t0: float = 0.0) -> np.ndarray:
     """Packed path(s) ``x(t) = position + velocity (t − t0)`` that never end.
 
     Args:

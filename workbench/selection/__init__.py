@@ -1,20 +1,20 @@
 """Path selection among leader hypotheses (SPEC §4, the paper's Algorithm 1)."""
 
+from workbench.planning.planner import PlannerSettings
 from workbench.selection.greedy import (
     MODE_COMMITTED,
     MODE_GREEDY,
     MODE_KEPT,
+    MODE_MMSE,
     MODE_NAIVE,
     MODE_NAMES,
     MODE_NONE,
-    MODE_MMSE,
     STRATEGIES,
     ReplanRecord,
     SelectionSettings,
     StrategySelector,
     select_paths,
 )
-from workbench.planning.planner import PlannerSettings
 
 __all__ = [
     "MODE_COMMITTED",

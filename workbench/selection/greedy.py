@@ -121,7 +121,9 @@ class StrategySelector:
         docking_offset: Docking point relative to the leader, m, (3,) (for the commit distance).
     """
 
-    def __init__(self, settings: SelectionSettings, *, docking_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self, settings: SelectionSettings, *, docking_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    ) -> None:
         self.settings = settings
         self.docking_offset = np.asarray(docking_offset, dtype=np.float64)
 
