@@ -574,13 +574,13 @@ def _multiple_shooting(
             equation([(col2(0) + j, 1.0), (col1(n1) + j, -1.0)], s[a] if j == 0 else 0.0)
         equation([(col2(n2), 1.0)], 0.0)
         equation([(col2(n2) + 1, 1.0)], v[a])
-        x = system.solve(n_unknowns)
-        z1[a] = x[: n * (n1 + 1)].reshape(n1 + 1, n)
-        z2[a] = x[n * (n1 + 1) :].reshape(n2 + 1, n)
+        sol = system.solve(n_unknowns)
+        z1[a] = sol[: n * (n1 + 1)].reshape(n1 + 1, n)
+        z2[a] = sol[n * (n1 + 1) :].reshape(n2 + 1, n)
     cost: Any = 0.0
     for a_k, z, h, qk, w in ((a1, z1, h1, case["q"], case["w1"]), (a2, z2, h2, 0.0, case["w2"])):
-        nodes = np.stack([expm(a_k * (xg + 1.0) * h / 2.0) for xg in _XG])
-        zn = np.einsum("oij,asj->asoi", nodes, z[:, :-1])  # (axes, segments, nodes, n)
+        gauss = np.stack([expm(a_k * (xg + 1.0) * h / 2.0) for xg in _XG])
+        zn = np.einsum("oij,asj->asoi", gauss, z[:, :-1])  # (axes, segments, nodes, n)
         lag = fns.lagrangian(zn, weights, qk).sum(axis=0) + w
         cost += float((lag @ _WG).sum()) * h / 2.0
     e1 = float(fns.energy(z1[:, 0], weights, case["q"]).sum()) - case["w1"]
