@@ -187,3 +187,82 @@ def test_missions_report_every_documented_key() -> None:
         assert m["end"] in ("docked", "collision", "time limit", "diverged")
         assert (m["plan_vs_flight"] is None) == (not m["docked"])
         assert m["tracking_max"] >= m["tracking_rms"] >= 0
+
+
+# --- the smooth planner in the loop: the plan is what is flown ------------------------------
+
+
+def _smooth(sc: Scenario, order: int = 3) -> Scenario:
+    from workbench.reproduce import smooth_variant
+
+    out = smooth_variant(sc)
+    return out if order == 3 else out.with_overrides(["planner.order=2", "planner.c2=0.2"])
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_the_reference_is_continuous_across_replans(order: int) -> None:
+    from workbench.planning.reference import evaluate_paths
+
+    batch = run_missions(_smooth(Scenario.load("default"), order).with_overrides(SHORT), seeds=[0, 1])
+    checked = 0
+    for r in range(batch.n_runs):
+        times, rows = batch.path_times[r], batch.paths[r]
+        starts = {round(rec.t, 9): bool(rec.start_measured[r]) for rec in batch.records if rec.replan[r]}
+        for k in range(1, len(rows)):
+            t = float(times[k])
+            if starts[round(t, 9)]:
+                continue  # a recorded reset to the measured state
+            old, _ = evaluate_paths(rows[k - 1], np.array([t]), n_deriv=3)
+            new, _ = evaluate_paths(rows[k], np.array([t]), n_deriv=3)
+            np.testing.assert_allclose(new[0, 0, 0], old[0, 0, 0], atol=1e-9)
+            np.testing.assert_allclose(new[0, 0, 1], old[0, 0, 1], atol=1e-9)
+            if order == 3:
+                np.testing.assert_allclose(new[0, 0, 2], old[0, 0, 2], atol=1e-9)
+            checked += 1
+    assert checked >= 4
+
+
+def test_replanning_an_unchanged_leader_reproduces_the_plan_in_force() -> None:
+    batch = run_missions(_smooth(Scenario.load("paper_fig5_ideal")))
+    rows = batch.paths[0]
+    assert len(rows) >= 4
+    t_i = rows[:, 0] + rows[:, 1]
+    t_f = rows[:, 0] + rows[:, 2]
+    in_phase1 = rows[:, 1] > 0
+    np.testing.assert_allclose(t_f, t_f[0], atol=1e-6)
+    np.testing.assert_allclose(t_i[in_phase1], t_i[0], atol=1e-6)
+
+
+def test_plan_equals_flight_with_the_leader_known() -> None:
+    m = run_missions(_smooth(Scenario.load("paper_fig5_ideal"))).metrics[0]
+    assert m["docked"]
+    assert m["plan_vs_flight"] <= 1.05
+    assert m["tracking_rms"] <= 0.05
+    assert m["time_at_tilt_limit"] == 0.0
+
+
+def test_a_large_tracking_error_resets_the_plan_to_the_measured_state() -> None:
+    sc = _smooth(Scenario.load("default")).with_overrides(SHORT)
+    tight = run_missions(sc.set("planner", "reset_error", 1e-9), seeds=[0])
+    loose = run_missions(sc, seeds=[0])
+    assert all(bool(r.start_measured[0]) for r in tight.records if r.replan[0])
+    assert not all(bool(r.start_measured[0]) for r in loose.records if r.replan[0])
+
+
+def test_order3_beats_order1_over_20_paired_seeds() -> None:
+    from workbench.stats import paired
+
+    seeds = list(range(20))
+    base = Scenario.load("default")
+    o3 = run_missions(base, seeds=seeds).metrics
+    o1 = run_missions(base.with_overrides(["planner.order=1", "follower.drag_model=0"]), seeds=seeds).metrics
+
+    def dock_or_inf(ms: list[dict]) -> list[float]:
+        return [m["time_to_dock"] if m["docked"] else math.inf for m in ms]
+
+    for key in ("tracking_rms", "time_at_tilt_limit"):
+        p = paired([m[key] for m in o3], [m[key] for m in o1])
+        assert p.high < 0, (key, p)
+    t3, t1 = dock_or_inf(o3), dock_or_inf(o1)
+    assert sum(a < b for a, b in zip(t3, t1)) > 0.5 * len(seeds)
+    assert float(np.median(t3)) < float(np.median(t1))
