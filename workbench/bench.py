@@ -62,7 +62,12 @@ def bench_mission(quick: bool) -> dict:
     mc = Scenario().with_overrides(["mission.time_limit=20"])
     seeds = np.arange(n)
     batch = _best_time(lambda: run_missions(mc, seeds), 1 if quick else 2)
-    return {"mission_ms": one * 1e3, "missions_per_s": n / batch}
+    # the shipped default scenario: the order-3 smooth planner with its limit-aware weight
+    smooth = Scenario.load("default").with_overrides(["mission.time_limit=20"])
+    one3 = _best_time(lambda: run_missions(smooth.set("mission", "r_dock", 0.001)), 2 if quick else 7)
+    batch3 = _best_time(lambda: run_missions(smooth, seeds), 1 if quick else 2)
+    return {"mission_ms": one * 1e3, "missions_per_s": n / batch, "mission_ms_order3": one3 * 1e3,
+            "missions_per_s_order3": n / batch3}
 
 
 # --- UI latency (docs/performance.md#targets): the workbench's own section ----------------
@@ -237,9 +242,11 @@ SECTIONS: dict[str, Section] = {
 }
 
 TARGETS = {
-    "planner_hyp_per_s": ("≥ 1e7 hypotheses/s at N = 1e6 (one core)", lambda v: v["1000000"] >= 1e7),
-    "mission_ms": ("≤ 20 ms", lambda v: v <= 20.0),
-    "missions_per_s": ("≥ 500 missions/s (2 cores)", lambda v: v >= 500.0),
+    "planner_hyp_per_s": ("≥ 2e7 hypotheses/s at N = 1e6 (one core)", lambda v: v["1000000"] >= 2e7),
+    "mission_ms": ("≤ 12 ms", lambda v: v <= 12.0),
+    "missions_per_s": ("≥ 800 missions/s (2 cores, order 1)", lambda v: v >= 800.0),
+    "mission_ms_order3": ("≤ 20 ms (order 3)", lambda v: v <= 20.0),
+    "missions_per_s_order3": ("≥ 500 missions/s (2 cores, order 3)", lambda v: v >= 500.0),
     "ui_flush_ms": ("≤ 30 ms median", lambda v: v is not None and v <= 30.0),
     "ui_visible_extra_ms": ("≤ 100 ms median over a trivial viser page", lambda v: v is not None and v <= 100.0),
     "sweep_efficiency": ("≥ 0.8 of the in-process batched rate", lambda v: v >= 0.8),

@@ -197,8 +197,9 @@ class MissionSpec:
     replan_period: float = _spec(1.0, _num(0.02, 60.0), "re-planning period, s")
     commit_replan: bool = _spec(True, _bool(), "after commit, re-plan to the current L* each period")
     replan_at_end: bool = _spec(
-        True, _bool(), "re-plan at once when the plan in force ends before contact (false: the reference waits "
-        "on the docking point until the next re-plan, as in the paper)")
+        True, _bool(), "order 1: re-plan at once when the plan in force ends before contact (false: the "
+        "reference waits on the docking point until the next re-plan, as in the paper); a smooth plan ends at "
+        "rest on its docking point and waits for the next re-plan")
     physics_rate: float = _spec(500.0, _num(50.0, 20000.0), "physics (and attitude loop) rate, Hz")
     control_rate: float = _spec(50.0, _num(1.0, 2000.0), "outer-loop (LQR) rate, Hz")
     time_limit: float = _spec(60.0, _num(0.1, 3600.0), "mission time limit, s")

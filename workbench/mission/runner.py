@@ -13,7 +13,8 @@ reference is continuous across re-plans; when the tracking error exceeds
 record says so).  The paper's order-1 planner keeps its own rule: every plan starts
 from the measured position.  A run whose plan reaches its ``t_f`` before contact
 re-plans at the next control step instead of parking on a docking point it has not
-reached.
+reached (order 1; a smooth plan arrives at rest on its docking point and holds it until the
+next scheduled re-plan brings a new estimate).
 
 A run gives the same numbers alone or inside a batch: every source of randomness is
 a per-run stream derived from its seed (`workbench.rng`).
@@ -234,7 +235,10 @@ def run_missions(
     reset_error = scenario.planner.reset_error
     r_s = scenario.planner.r_s
     offset = np.asarray(scenario.planner.docking_offset, dtype=np.float64)
-    replan_at_end = m.replan_at_end
+    # a smooth plan ends at rest on its docking point, where re-planning to the same
+    # estimate from the same reference state changes nothing; only an order-1 plan,
+    # restarted from the measured state, gains from re-planning at its end
+    replan_at_end = m.replan_at_end and order == 1
 
     committed = np.zeros(r_runs, dtype=bool)
     commit_time = np.full(r_runs, np.nan)
