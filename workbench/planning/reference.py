@@ -74,8 +74,8 @@ PHASE_APPROACH = 1
 PHASE_FINAL = 2
 PHASE_DONE = 3
 
-N_DERIV = 5
-"""`reference_at` writes position, velocity, acceleration, jerk and snap."""
+N_DERIV = 6
+"""`reference_at` can write position, velocity, acceleration, jerk, snap and crackle."""
 
 LINE_T_FINAL = 1e300
 """``t_f`` of a straight-line path: effectively never ends, and finite for numba."""
@@ -114,9 +114,9 @@ def reference_at(row: np.ndarray, t_abs: float, out: np.ndarray) -> int:
     Args:
         row: One packed path, shape ``(PATH_SIZE,)``.
         t_abs: Absolute time, s.  Times before ``t0`` are clamped to ``t0``.
-        out: Output, shape ``(3 n,)`` with ``n ≤ 5``: position (m), velocity (m/s),
-            acceleration (m/s²), jerk (m/s³) and snap (m/s⁴), world frame; only the first
-            ``len(out) // 3`` derivatives are computed.
+        out: Output, shape ``(3 n,)`` with ``n ≤ 6``: position (m), velocity (m/s),
+            acceleration (m/s²), jerk (m/s³), snap (m/s⁴) and crackle (m/s⁵), world frame;
+            only the first ``len(out) // 3`` derivatives are computed.
 
     Returns:
         The phase at that time: 1 (approach), 2 (final) or 3 (done).
@@ -162,11 +162,12 @@ def evaluate_paths(
         rows: Packed paths, (P, PATH_SIZE) or (PATH_SIZE,).
         t: Times, s: (M,) shared by every path or (P, M) one row per path.
         relative: ``t`` is measured from each path's own start ``t0`` (else absolute).
-        n_deriv: How many derivatives to return (1 position … 5 up to snap).
+        n_deriv: How many derivatives to return (1 position … 5 up to snap, 6 crackle).
 
     Returns:
         ``(values, phase)``: values (P, M, n_deriv, 3) in SI units (position m, velocity
-        m/s, acceleration m/s², jerk m/s³, snap m/s⁴) and phase (P, M) int8 (1, 2, 3).
+        m/s, acceleration m/s², jerk m/s³, snap m/s⁴, crackle m/s⁵) and phase (P, M) int8
+        (1, 2, 3).
     """
     p = np.ascontiguousarray(np.atleast_2d(np.asarray(rows, dtype=np.float64)))
     if p.shape[-1] != PATH_SIZE:
