@@ -231,12 +231,23 @@ def _paired_row(key: str, figure: str, quantity: str, paper: str, a: list[dict],
     from workbench.stats import paired_metrics
 
     res = paired_metrics(a, b, keys)
-    ours = "; ".join(f"{k}: {_g(res[k].mean_a)} vs {_g(res[k].mean_b)}, {res[k].text('.3g')}" for k in keys)
-    return Row(key, figure, quantity, paper, ours,
+    parts: list[str] = []
+    numbers: list[float] = []
+    for k in keys:
+        p = res[k]
+        if p.n == 0:
+            parts.append(f"{k}: no pairs")
+            continue
+        shown = [p.mean_a, p.mean_b, p.diff]
+        text = f"{k}: {_g(p.mean_a)} vs {_g(p.mean_b)}, Δ = {_g(p.diff)}"
+        if math.isfinite(p.low):
+            text += f" [{_g(p.low)}, {_g(p.high)}]"
+            shown += [p.low, p.high]
+        parts.append(text + f" (n = {p.n})")
+        numbers += [*shown, float(p.n)]
+    return Row(key, figure, quantity, paper, "; ".join(parts),
                note + f" Δ = {labels[0]} − {labels[1]} per seed, mean and Student-t 95 % interval over the seeds "
-               "where both have a value (n).",
-               [v for k in keys for v in (res[k].mean_a, res[k].mean_b, res[k].diff)],
-               {k: res[k].as_dict() for k in keys})
+               "where both have a value (n).", numbers, {k: res[k].as_dict() for k in keys})
 
 
 def experiment_plan_vs_flight(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[str, "MissionBatch"]]:
@@ -312,7 +323,8 @@ def experiment_fig6_one_start() -> tuple[list[Row], dict[str, Any]]:
         for v in speeds:
             sc = variant.set("leader", "velocity", (direction * v).tolist())
             flown[label].append(_fly(sc, np.array([sc.mission.seed])).metrics[0]["time_to_dock"])
-    text = "; ".join(f"{o}: " + ", ".join("–" if x is None else _g(x) for x in flown[o]) + " s" for o in flown)
+    names = {"order1": "paper's planner", "order3": "smooth planner"}
+    text = "; ".join(f"{names[o]}: " + ", ".join("–" if x is None else _g(x) for x in flown[o]) + " s" for o in flown)
     row = Row("fig6_one_start_flown", "Fig 6", f"flown time to dock from one start ('{base.name}') at V = "
               + ", ".join(f"{v:g}" for v in speeds) + " m/s, order 1 and order 3",
               "t_f higher for a faster leader", text,
