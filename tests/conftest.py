@@ -1,4 +1,10 @@
-"""Fixtures shared by the test modules."""
+"""Fixtures shared by the test modules, and the test layers.
+
+`make test-fast` runs ``pytest -m "not slow and not browser"``: the core, about a minute.
+`make test` runs everything. Besides the tests marked ``slow`` one by one, these whole
+modules are slow: they start servers, Dask clusters or subprocess pipelines, fly many
+missions, or derive the planner symbolically.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,14 @@ from collections.abc import Callable
 import pytest
 
 from workbench._net import free_port as _free_port
+
+SLOW_MODULES = frozenset({"test_app.py", "test_export.py", "test_reproduce.py", "test_sweep.py", "test_symbolic.py"})
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.name in SLOW_MODULES:
+            item.add_marker(pytest.mark.slow)
 
 
 @pytest.fixture(scope="session")

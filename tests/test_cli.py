@@ -93,6 +93,7 @@ def test_bench_unknown_section() -> None:
     assert proc.returncode == 2 and "nosuch" in proc.stderr
 
 
+@pytest.mark.slow  # the whole sympy derivation in a subprocess
 def test_derive_prints_the_derivation() -> None:
     proc = run(["derive"])
     assert proc.returncode == 0, proc.stderr

@@ -98,6 +98,7 @@ def test_flown_snap_of_a_known_signal() -> None:
     np.testing.assert_allclose(snap[20:-20], 1.0, rtol=5e-3)
 
 
+@pytest.mark.slow  # subprocesses, each importing and loading the kernels
 def test_run_cli_json_and_errors() -> None:
     cmd = [sys.executable, "-m", "workbench.cli", "run", "paper_fig5_ideal", "--seeds", "2", "--json", "--quiet"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
@@ -115,6 +116,7 @@ def test_run_cli_json_and_errors() -> None:
         assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_run_cli_table() -> None:
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", "paper_fig5_ideal"], capture_output=True,
                           text=True, timeout=300)

@@ -78,6 +78,7 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
+@pytest.mark.slow  # four subprocesses, each compiling or loading a kernel
 @pytest.mark.parametrize("where", ["in-tree", "NUMBA_CACHE_DIR"])
 def test_an_edit_of_an_inlined_helper_recompiles_the_kernel(tmp_path: Path, where: str) -> None:
     pkg = _write_package(tmp_path, "wbpkg", registered=True)
@@ -100,6 +101,7 @@ def test_an_edit_of_an_inlined_helper_recompiles_the_kernel(tmp_path: Path, wher
     assert _run(tmp_path, "wbpkg", env) == {**edited, "hits": 1, "misses": 0}
 
 
+@pytest.mark.slow
 def test_numba_alone_reuses_the_stale_kernel(tmp_path: Path) -> None:
     # the reason for the package digest: numba stamps a kernel with its own file only
     pkg = _write_package(tmp_path, "plainpkg", registered=False)
