@@ -32,7 +32,7 @@ def _run(name: str, *args: str, cwd: Path, timeout: float = 600) -> str:
 
 def test_every_example_has_a_title_docstring_and_a_main() -> None:
     scripts = sorted(EXAMPLES.glob("[0-9][0-9]_*.py"))
-    assert [p.name[:2] for p in scripts] >= ["01", "02", "04", "05"]
+    assert [p.name[:2] for p in scripts] == ["01", "02", "03", "04", "05"]
     for path in scripts:
         text = path.read_text(encoding="utf-8")
         assert re.match(r'"""[A-Z][^\n]+\n\n', text), f"{path.name}: no title line in the docstring"
@@ -63,6 +63,14 @@ def test_02_fly_a_mission_writes_the_figure(tmp_path: Path) -> None:
     assert "success rate" in out
     text = html.read_text(encoding="utf-8")
     assert "plotly" in text and "re-plan" in text
+
+
+def test_03_custom_selection_compares_paired_seeds(tmp_path: Path) -> None:
+    out = _run("03_custom_selection.py", "--seeds", "3", cwd=tmp_path)
+    assert "fastest-docking selector vs greedy" in out
+    rows = {line.split()[0]: line for line in out.splitlines()[1:]}
+    assert {"docked", "time_to_dock", "tracking_rms", "jerk_rms_flown"} <= set(rows)
+    assert all("(n = " in rows[k] or "no pairs" in rows[k] for k in rows)
 
 
 @pytest.mark.slow  # starts a Dask cluster
