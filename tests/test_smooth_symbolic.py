@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.planning.smooth import plan_smooth
 from workbench.planning.reference import evaluate_paths
+from workbench.planning.smooth import plan_smooth
 from workbench.planning.symbolic import smooth_lambdified
 
 CASES = json.loads((Path(__file__).parent / "data" / "smooth_cases.json").read_text())
