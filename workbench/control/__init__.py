@@ -1,4 +1,4 @@
-"""Outer-loop LQR, the acceleration → attitude map g_kin and the inner attitude loop (SPEC §5)."""
+"""Outer-loop LQR, the acceleration → attitude map g_kin and the inner attitude loop (docs/model.md#control)."""
 
 from workbench.control.attitude import N_CTRL, attitude_pid, g_kin, init_controller_state
 from workbench.control.disturbance import bias_gain, bias_update, record_achieved

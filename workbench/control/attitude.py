@@ -1,4 +1,4 @@
-"""Acceleration → attitude/thrust map ``g_kin`` and the inner attitude loop (SPEC §5).
+"""Acceleration → attitude/thrust map ``g_kin`` and the inner attitude loop (docs/model.md#control).
 
 ``g_kin`` runs at the control rate; the attitude PID, yaw-rate P and the optional
 first-order thrust lag run at the physics rate (default 500 Hz) against the held

@@ -1,7 +1,7 @@
 """Outer-loop acceleration-disturbance ("bias") observer, after Freyja's ``lqr_control_bias``.
 
-The follower's controller does not model drag (SPEC §6, paper §IV).  With SPEC's default
-``k_d = 0.1`` a follower at 4 m/s then trails its reference by ``k_d V²/(m k_p)`` ≈ 1.7 m
+The paper's follower controller does not model drag (paper §IV).  With the workbench's
+default ``k_d = 0.1`` a follower at 4 m/s then trails its reference by ``k_d V²/(m k_p)`` ≈ 1.7 m
 and never docks.  Instead of modelling drag, the outer loop estimates an unknown, slowly
 varying acceleration disturbance ``d`` per axis and subtracts it from the command:
 
@@ -31,7 +31,9 @@ command does not explain, which is what the LQR needs).  ``τ`` = 0.3–0.6 s tr
 off: faster follows drag changes during a speed change sooner, slower filters more of the
 attitude lag.  The default `VehicleParams.bias_tau` = 0.5 s (α ≈ 0.039, innovation gain
 α/T ≈ 1.96 1/s at 50 Hz) removes the 1.7 m trailing error of the drag-blind follower
-and docks the re-planned two-phase approach with SPEC's default drag.
+and docks the re-planned two-phase approach with the default drag.  A controller that does
+model drag (`VehicleParams.drag_model`) feeds its belief forward; the observer then only
+learns the model's error.
 
 ``d̂`` starts at 0 (the controller does not know the drag; initialising it to the trim
 drag would assume what it is meant to learn).  Its first update is at the second control

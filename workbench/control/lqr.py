@@ -1,11 +1,11 @@
-"""Outer-loop LQR on a per-axis double integrator (SPEC §5, paper eqs 16–18).
+"""Outer-loop LQR on a per-axis double integrator (paper eqs 16–18, docs/model.md#outer-loop-lqr-with-feedforward).
 
 The model is the paper's eq 17 with the (unused) yaw input dropped: state
 ``[x, y, z, vx, vy, vz]``, input the acceleration ``u`` (m/s²), step ``Δt`` = control period.
 The gain comes from the discrete algebraic Riccati equation (`scipy.linalg.solve_discrete_are`)
-as SPEC §5 prescribes.
+for the discrete double integrator the paper's eqs 16–17 write.
 
-Which Riccati equation gives SPEC's numbers.  With Freyja's weights
+Which Riccati equation gives the commonly quoted numbers.  With Freyja's weights
 ``Q = diag(1, 1, 8, 0.01, 0.01, 0.1)`` and ``R = 0.8·I``:
 
 =================================== =================== ===================
@@ -15,9 +15,9 @@ continuous ARE (``solve_continuous_are``) 1.11803, 1.49952   3.16228, 2.53960
 discrete DARE, Δt = 0.02 s           1.10139, 1.48826   3.08298, 2.50695
 =================================== =================== ===================
 
-SPEC §6's "xy gains ≈ [1.118, 1.4995]" are the *continuous* gains (exactly
+The often quoted "xy gains ≈ [1.118, 1.4995]" are the *continuous* gains (exactly
 ``[√(1/0.8), √(0.01/0.8 + 2√(1/0.8))]``).  The controller uses the discrete gain at the
-actual control period, as SPEC §5 says; it tends to the continuous one as ``Δt → 0``.
+actual control period, as the paper's discrete model implies; it tends to the continuous one as ``Δt → 0``.
 """
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def lqr_gain(
 def continuous_lqr_gain(*, q: np.ndarray = FREYJA_Q, r: np.ndarray = FREYJA_R) -> np.ndarray:
     """Continuous-time LQR gain (3, 6) of ``ṗ = v, v̇ = u`` (`scipy.linalg.solve_continuous_are`).
 
-    For comparison only (it reproduces SPEC §6's quoted numbers); the controller uses
+    For comparison only (it reproduces the often quoted continuous gains); the controller uses
     `lqr_gain`.
 
     Args:

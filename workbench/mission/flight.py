@@ -1,4 +1,4 @@
-"""Compiled two-vehicle flight kernel (SPEC §5–§7) and its Python wrapper `FlightBatch`.
+"""Compiled two-vehicle flight kernel (docs/model.md) and its Python wrapper `FlightBatch`.
 
 A batch of ``R`` independent runs; each run holds two vehicles, index 0 the *follower*,
 index 1 the *leader*.  Each vehicle tracks its own packed path
@@ -21,8 +21,8 @@ path in between with `FlightBatch.set_follower_paths`.
 
 Caching caveat: numba's ``cache=True`` invalidates a kernel only when *its own* source
 file changes, and these kernels inline code from other modules.  `workbench._numba_cache`
-(run on ``import workbench``) clears the package's numba cache whenever any
-``workbench/**/*.py`` changed, so a stale compiled kernel cannot survive an edit.
+stamps the package's cached kernels with a digest of every ``workbench/**/*.py``, so a
+stale compiled kernel cannot survive an edit (docs/performance.md#the-numba-cache).
 """
 
 from __future__ import annotations

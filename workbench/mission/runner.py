@@ -409,7 +409,7 @@ def _assemble(
 
 
 def _approach_per_run(scenario: Scenario, follower: np.ndarray, ml: np.ndarray) -> np.ndarray | str:
-    """The approach direction d̂ per run, held for the whole mission (SPEC §2)."""
+    """The approach direction d̂ per run, held for the whole mission (docs/method.md#problem-and-notation)."""
     a = scenario.planner.approach
     if a == "behind":
         return "behind"

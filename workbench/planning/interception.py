@@ -1,4 +1,4 @@
-"""Closed-form two-phase optimal interception paths (SPEC §2), vectorised over hypotheses.
+"""Closed-form two-phase optimal interception paths (docs/method.md), vectorised over hypotheses.
 
 The follower docks onto a docking point ``D(t) = L0 + o + V t`` that moves with the
 leader.  In relative coordinates ``e = x - D`` the optimal path of

@@ -1,4 +1,4 @@
-"""Path selection among leader hypotheses (SPEC §4, the paper's Algorithm 1)."""
+"""Path selection among leader hypotheses (the paper's Algorithm 1, docs/method.md#choosing-among-hypotheses)."""
 
 from workbench.planning.planner import PlannerSettings
 from workbench.selection.greedy import (

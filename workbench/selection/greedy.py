@@ -36,7 +36,7 @@ STRATEGIES = ("greedy", "naive", "mmse", "no-replan")
 
 @dataclass(frozen=True)
 class SelectionSettings:
-    """How a path is chosen among candidates (SPEC §4).
+    """How a path is chosen among candidates (docs/method.md#choosing-among-hypotheses).
 
     Args:
         strategy: ``"greedy"``, ``"naive"``, ``"mmse"`` or ``"no-replan"``.
