@@ -64,12 +64,14 @@ class SnapshotResult:
         files: Paths written, relative to ``out_dir`` (viser's client counts as one).
         image_error: One line when the PNG/SVG step failed (Chromium missing), else None.
         viewer_error: One line when viser's client could not be copied, else None.
+        notes: Parts left out on purpose (e.g. no recording of a mission that never flew).
     """
 
     out_dir: Path
     files: list[str] = field(default_factory=list)
     image_error: str | None = None
     viewer_error: str | None = None
+    notes: list[str] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:
@@ -302,7 +304,10 @@ def write_snapshot(
     (out / "scenario.toml").write_text(batch.scenario.to_toml(), encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics_json(batch, others), indent=1), encoding="utf-8")
     result.files += ["scenario.toml", "metrics.json"]
-    if recording:
+    if recording and not batch.log.valid[run].any():
+        # a follower that starts within r_dock docks at t = 0: there is no flight to replay
+        result.notes.append("no recording: the follower started docked, so nothing was flown")
+    elif recording:
         from workbench.figures.recording import record_mission
 
         (out / RECORDING).write_bytes(record_mission(batch, run=run))
@@ -352,7 +357,7 @@ def _manifest(batch: "MissionBatch", others: Sequence["MissionBatch"], result: S
     ]
     viewer = f"{VIEWER_DIR}/index.html" if f"{VIEWER_DIR}/index.html" in have else None
     recording = RECORDING if RECORDING in have else None
-    notices = [e for e in (result.image_error, result.viewer_error) if e]
+    notices = [e for e in (result.image_error, result.viewer_error) if e] + list(result.notes)
     return {
         "title": f"Aerial Docking Workbench — {sc.name or 'mission'}",
         "scenario": {"name": sc.name, "description": sc.description, "file": "scenario.toml",

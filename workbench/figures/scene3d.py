@@ -60,6 +60,9 @@ def _aspect(data: list[dict[str, Any]]) -> dict[str, Any]:
     """Scene box proportions: true to scale, except that thin axes are stretched to stay readable."""
     pts = [np.column_stack([np.asarray(d[k], dtype=np.float64) for k in "xyz"]) for d in data if "x" in d]
     allp = np.concatenate(pts) if pts else np.zeros((1, 3))
+    allp = allp[np.isfinite(allp).all(axis=1)]  # NaN gaps between traces (or nothing flown)
+    if not len(allp):
+        allp = np.zeros((1, 3))
     ext = np.nanmax(allp, axis=0) - np.nanmin(allp, axis=0)
     ext = np.where(np.isfinite(ext) & (ext > 0), ext, 1.0)
     ratio = ext / ext.max()

@@ -82,6 +82,8 @@ def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarra
         path_times: Times each path took effect, s, ascending, (P,).
         paths: Packed paths, (P, PATH_SIZE).
     """
+    if len(path_times) == 0:  # no plan ever flew (e.g. the follower started docked)
+        return np.zeros(time.shape[0])
     idx = np.searchsorted(path_times, time, side="right") - 1
     idx = np.clip(idx, 0, len(path_times) - 1)
     # snap of each sample's plan in force; the jumps between phases and plans have no
