@@ -286,7 +286,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         print("workbench serve: the browser UI is not built yet (see the open UI issue); "
               "try 'workbench plan --help'", file=sys.stderr)
         return 1
-    return serve(preset=args.preset, host=args.host, port=args.port)
+    return serve(preset=args.preset, host=args.host, port=args.port, allow_origins=args.allow_origin)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -359,7 +359,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a preset file or shipped preset name (default: presets/default.toml)")
     s.add_argument("--host", default="127.0.0.1",
                    help="interface to bind (default 127.0.0.1; 0.0.0.0 exposes it to the network)")
-    s.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    s.add_argument("--port", type=int, default=8080, help="TCP port (default 8080; the next free one if taken)")
+    s.add_argument("--allow-origin", action="append", default=[], metavar="URL",
+                   help="also accept the browser page at this origin, e.g. http://mybox.lan:8080 "
+                        "(repeatable; '*' accepts any page: only on a trusted network). By default only "
+                        "the page the workbench serves itself, opened by IP address or localhost, may connect")
     s.set_defaults(func=_cmd_serve)
     return parser
 

@@ -6,9 +6,50 @@ allowed range, so the CLI and the UI can show it as one line.
 
 from __future__ import annotations
 
+import reprlib
 from typing import Any
 
 import numpy as np
+
+EXCERPT_CHARS = 60
+"""Longest excerpt of a value an error message quotes (a whole file or a 10 MB key never)."""
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = EXCERPT_CHARS
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+
+
+def excerpt(value: Any, limit: int = EXCERPT_CHARS) -> str:
+    """A short, printable ``repr`` of ``value`` for a one-line message.
+
+    Nesting is cut at three levels (so a deeply nested value cannot recurse), long
+    values end in ``…``, and the result never holds a line break or control character.
+
+    Args:
+        value: Anything.
+        limit: Longest result, characters.
+    """
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a broken __repr__ must not hide the real error
+        text = f"<{type(value).__name__}>"
+    text = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+    return text if len(text) <= limit else text[: max(limit - 1, 1)] + "…"
+
+
+def clip(text: str, limit: int = EXCERPT_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, with control characters escaped (for names)."""
+    text = str(text)
+    if len(text) > 4 * limit:
+        text = text[: 4 * limit]  # escaping a 10 MB name first would cost a 40 MB string
+        cut = True
+    else:
+        cut = False
+    text = "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+    if cut or len(text) > limit:
+        return text[: max(limit - 1, 1)] + "…"
+    return text
 
 
 class WorkbenchError(Exception):
@@ -28,7 +69,7 @@ class ParameterError(WorkbenchError, ValueError):
         self.name = name
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{name} = {value!r} is not allowed: must be {allowed}")
+        super().__init__(f"{clip(name)} = {excerpt(value)} is not allowed: must be {allowed}")
 
 
 def require_positive_finite(name: str, value: float) -> float:

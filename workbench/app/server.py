@@ -26,9 +26,11 @@ from typing import TYPE_CHECKING, Any, Generic, Literal, TypeVar
 import numpy as np
 import viser
 
+from workbench.app.network import url_for
+from workbench.app.origin import OriginPolicy, install_origin_check
 from workbench.app.panel_plots import metrics_markdown, panel_figures, verdict_text
 from workbench.app.scene import SceneView, build_scene_data, camera_pose, started_inside
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, clip, excerpt
 from workbench.scenario import PRESET_DIR, Scenario, ScenarioError, field_docs
 
 if TYPE_CHECKING:
@@ -42,6 +44,12 @@ RECORD_PARTICLES = 400
 PLOT_DELAY_S = 0.5
 """Plots are recomputed once the controls have been still this long, s."""
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
+MAX_UPLOAD_BYTES = 256 * 1024
+"""Largest preset file the UI accepts (a full scenario is about 1.5 kB)."""
+MAX_UPLOADS = 8
+"""Uploaded presets kept in the dropdown; the oldest is dropped beyond this."""
+NOTE_CHARS = 300
+"""Longest notification text; values inside are already cut to short excerpts."""
 
 
 # --- controls -------------------------------------------------------------------------------
@@ -201,6 +209,8 @@ class Workbench:
         scenario: Start from this scenario instead of a preset.
         host, port: Where to serve (viser may pick the next free port).
         preset_dir: Directory listed in the preset dropdown (default ``presets/``).
+        allow_origins: Browser origins allowed besides the served page itself
+            (``["*"]``: any); see `workbench.app.origin`.
         warm_up: Run one mission before serving (numba compiles on first use).
         plots: Compute the panel plots after each run.
         plot_delay: Recompute the plots once the controls have been still this long, s.
@@ -217,8 +227,11 @@ class Workbench:
         warm_up: bool = True,
         plots: bool = True,
         plot_delay: float = PLOT_DELAY_S,
+        allow_origins: Sequence[str] = (),
     ) -> None:
+        self.origin_policy = OriginPolicy.from_options(allow_origins)  # bad input fails before any work
         self.preset_dir = Path(preset_dir) if preset_dir is not None else PRESET_DIR
+        self.refused_origins: deque[str] = deque(maxlen=32)
         self._state_lock = threading.RLock()
         self._draw_lock = threading.RLock()
         self._suppress = 0
@@ -247,6 +260,13 @@ class Workbench:
 
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; `serve` prints the URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        try:  # before any state exists that a foreign page could read
+            install_origin_check(self.server, self.origin_policy, on_refused=self._on_refused_origin)
+        except WorkbenchError:
+            with contextlib.redirect_stdout(io.StringIO()):
+                self.server.stop()
+            raise
+        self._preset_label = label
         self.server.gui.configure_theme(control_width="large", show_share_button=False, show_logo=False,
                                         brand_color=(31, 111, 209))
         self.server.gui.set_panel_label("Aerial Docking Workbench")
@@ -260,9 +280,14 @@ class Workbench:
     # --- lifecycle -----------------------------------------------------------------------
     @property
     def url(self) -> str:
-        host = self.server.get_host()
-        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
-        return f"http://{shown}:{self.server.get_port()}"
+        return url_for(self.server.get_host(), self.server.get_port())
+
+    def _on_refused_origin(self, origin: str) -> None:
+        if origin in self.refused_origins:
+            return  # a refused page retries every second; say it once
+        self.refused_origins.append(origin)
+        log.warning("workbench: refused a websocket from the page at Origin %s; if that is you, "
+                    "serve with --allow-origin %s", origin, origin)
 
     def stop(self) -> None:
         """Stop playback, the worker and the server."""
@@ -313,10 +338,13 @@ class Workbench:
             return Scenario.load(default), "default"
         return Scenario(), DEFAULTS_LABEL
 
+    def shipped_presets(self) -> dict[str, Path]:
+        """``{name: file}`` of every preset in the preset directory."""
+        return {p.stem: p for p in sorted(self.preset_dir.glob("*.toml")) if p.is_file()}
+
     def preset_names(self) -> list[str]:
         """The dropdown's entries: built-in defaults, every file in the preset directory, uploads."""
-        files = sorted(p.stem for p in self.preset_dir.glob("*.toml"))
-        return [DEFAULTS_LABEL, *files, *self._uploaded]
+        return [DEFAULTS_LABEL, *self.shipped_presets(), *self._uploaded]
 
     def scenario_from_controls(self) -> Scenario:
         """The scenario the controls describe (the loaded preset plus every control); validated."""
@@ -359,22 +387,44 @@ class Workbench:
                     if list(self._preset.options) != names:
                         self._preset.options = names
                     self._preset.value = label  # type: ignore[misc]  # viser 1.1 types .value as read-only
+                    self._preset_label = label
             finally:
                 self._suppress -= 1
         self._submit("preset", move_camera=True)
 
     def load_preset(self, name: str) -> None:
-        """Load a dropdown entry (a preset name, an uploaded file or the defaults)."""
+        """Load a dropdown entry (a preset name, an uploaded file or the defaults).
+
+        The name is looked up among the dropdown's own entries, never used as a path:
+        a websocket client can send any value, and ``../x`` or ``/abs/path`` must not
+        read a file.
+
+        Raises:
+            ScenarioError: ``name`` is not one of the entries.
+        """
+        shipped = self.shipped_presets()
         if name == DEFAULTS_LABEL:
             sc = Scenario()
         elif name in self._uploaded:
             sc = self._uploaded[name]
+        elif name in shipped:
+            sc = Scenario.load(shipped[name])
         else:
-            sc = Scenario.load(self.preset_dir / f"{name}.toml")
+            raise ScenarioError("preset", name, "one of the presets in the dropdown")
         self.load_scenario(sc, label=name)
 
     def load_preset_text(self, text: str | bytes, *, filename: str = "uploaded.toml") -> bool:
-        """Validate and load an uploaded preset; on error notify (naming the bad key) and keep the scene."""
+        """Validate and load an uploaded preset; on error notify (naming the bad key) and keep the scene.
+
+        At most `MAX_UPLOAD_BYTES` are read, and the `MAX_UPLOADS` most recent uploads
+        are kept in the dropdown.
+        """
+        filename = clip(Path(str(filename)).name or "uploaded.toml", 40)
+        size = len(text.encode("utf-8") if isinstance(text, str) else text)
+        if size > MAX_UPLOAD_BYTES:
+            self._notify("Preset rejected", f"{filename} is {size / 1024:.0f} kB; a preset is at most "
+                                            f"{MAX_UPLOAD_BYTES // 1024} kB of TOML")
+            return False
         try:
             if isinstance(text, bytes):
                 text = text.decode("utf-8")
@@ -386,7 +436,10 @@ class Workbench:
             self._notify("Preset rejected", f"{filename}: {exc}")
             return False
         label = f"uploaded: {filename}"
+        self._uploaded.pop(label, None)  # a re-upload moves to the end
         self._uploaded[label] = sc
+        while len(self._uploaded) > MAX_UPLOADS:
+            self._uploaded.pop(next(iter(self._uploaded)))
         self.load_scenario(sc, label=label)
         return True
 
@@ -516,7 +569,17 @@ class Workbench:
         with self._state_lock:
             if self._suppress:
                 return
-        self.load_preset(str(self._preset.value))
+            name = self._preset.value
+            if not isinstance(name, str) or name not in self.preset_names():
+                # viser does not check a client's value against the options: put the
+                # dropdown back and refuse, without touching the file system
+                self._suppress += 1
+                try:
+                    self._preset.value = self._preset_label  # type: ignore[misc]  # viser 1.1 types .value as read-only
+                finally:
+                    self._suppress -= 1
+                raise ScenarioError("preset", name, "one of the presets in the dropdown")
+        self.load_preset(name)
 
     def _on_save(self, event: viser.GuiEvent) -> None:
         name, content = self.preset_toml()
@@ -583,6 +646,7 @@ class Workbench:
     def _notify_one(self, client: viser.ClientHandle | None, title: str, body: str, *, color: str = "red",
                     loading: bool = False, auto_close: float | None = 10.0) -> Any:
         """A notification in one tab (every tab when ``client`` is None); returns its handle."""
+        body = clip(body, NOTE_CHARS)
         self.notifications.append((title, body, color))
         if client is None:
             if color == "red":
@@ -762,10 +826,11 @@ class Workbench:
         """Report a scenario that cannot be shown; the last good scene stays."""
         self.last_error = message
         kept = " The scene still shows the last valid mission." if self.drawn_scenario is not None else ""
-        self.gui_status.content = f"⚠️ **{title}:** {message}.{kept}"
+        self.gui_status.content = f"⚠️ **{title}:** {_markdown_text(clip(message, NOTE_CHARS))}.{kept}"
         self._notify(title, message + "." + kept)
 
     def _notify(self, title: str, body: str, *, color: str = "red") -> None:
+        body = clip(body, NOTE_CHARS)
         self.notifications.append((title, body, color))
         for client in self.server.get_clients().values():
             try:
@@ -861,9 +926,15 @@ def _direction(v: Sequence[float]) -> np.ndarray:
     return a / n if n > 0 else np.array([1.0, 0.0, 0.0])
 
 
+def _markdown_text(text: str) -> str:
+    """``text`` inside markdown with no HTML, link, image or code span coming from it."""
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return "".join("\\" + ch if ch in "\\`[]" else ch for ch in text)
+
+
 def _describe(scenario: Scenario) -> str:
-    text = scenario.description or ""
-    return f"<small>{text}</small>" if text else ""
+    text = clip(scenario.description or "", NOTE_CHARS)
+    return f"<small>{_markdown_text(text)}</small>" if text else ""
 
 
 def _hint(spec: ControlSpec, docs: dict) -> str:
