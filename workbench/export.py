@@ -21,7 +21,6 @@ from __future__ import annotations
 import datetime as _dt
 import io
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -35,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 from workbench._data import package_dir
 from workbench.figures import FIGURE_TITLES, mission_figures
+from workbench.formatting import format_value
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -221,25 +221,13 @@ _METRIC_ROWS: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def _fmt(value: Any) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return "–"
-        return f"{value:.4g}" if abs(value) < 1000 else f"{value:.1f}"
-    return str(value)
-
-
 def metrics_table(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0) -> dict[str, Any]:
     """The metrics of ``run`` (and of the comparison runs) as display rows."""
     cols = [batch] + [b for b in others if b.scenario.mission.strategy != batch.scenario.mission.strategy]
     names = [f"{b.scenario.mission.strategy}{' (this mission)' if b is batch else ''}" for b in cols]
     rows = []
     for key, label, unit in _METRIC_ROWS:
-        rows.append([label + (f" ({unit})" if unit else "")] + [_fmt(b.metrics[run].get(key)) for b in cols])
+        rows.append([label + (f" ({unit})" if unit else "")] + [format_value(b.metrics[run].get(key)) for b in cols])
     return {"columns": ["metric", *names], "rows": rows}
 
 
@@ -305,8 +293,8 @@ def write_snapshot(
     (out / "metrics.json").write_text(json.dumps(metrics_json(batch, others), indent=1), encoding="utf-8")
     result.files += ["scenario.toml", "metrics.json"]
     if recording and not batch.log.valid[run].any():
-        # a follower that starts within r_dock docks at t = 0: there is no flight to replay
-        result.notes.append("no recording: the follower started docked, so nothing was flown")
+        # a follower that starts within r_dock ends at t = 0: there is no flight to replay
+        result.notes.append("no recording: the follower started within r_dock, so nothing was flown")
     elif recording:
         from workbench.figures.recording import record_mission
 

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from workbench.export import HTML_CONFIG, STATIC_DIR, write_images
+from workbench.formatting import format_value
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -100,14 +101,7 @@ class ReproduceResult:
 
 def _g(x: float) -> str:
     """Three significant digits, plain notation when reasonable."""
-    if x is None or not math.isfinite(x):
-        return "nan"
-    if abs(x) < 1e-12:  # round-off around an exact zero
-        return "0"
-    if 1e-3 <= abs(x) < 1e5:
-        digits = max(0, 2 - int(math.floor(math.log10(abs(x)))))
-        return f"{x:.{digits}f}"
-    return f"{x:.3g}"
+    return format_value(x, digits=3, missing="nan")
 
 
 def _stats(vals: Sequence[float]) -> tuple[float, float]:

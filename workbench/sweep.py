@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from workbench.errors import WorkbenchError
+from workbench.formatting import format_value
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -983,11 +984,9 @@ def format_summary(result: SweepResult) -> str:
     for s in result.summary:
         lo, hi = s["success_rate_ci95"]
 
-        def f(v: Any) -> str:
-            return "-" if v is None else f"{v:.3f}"
-
         body.append([*(f"{s['values'][k]:g}" for k in keys), f"{s['success_rate']:.2f}", f"[{lo:.2f}, {hi:.2f}]",
-                     f(s.get("time_to_dock_median")), f(s.get("contact_speed_median"))])
+                     format_value(s.get("time_to_dock_median"), missing="-"),
+                     format_value(s.get("contact_speed_median"), missing="-")])
     widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(head)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
     lines += ["  ".join(v.rjust(w) for v, w in zip(r, widths)) for r in body]

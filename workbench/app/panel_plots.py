@@ -7,10 +7,10 @@ panel; the text is built here from the run's metrics.  Pure functions of a
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 from workbench.figures import PANEL_TITLES, panel_figures
+from workbench.formatting import format_value
 
 if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
@@ -19,9 +19,7 @@ __all__ = ["PANEL_TITLES", "metrics_markdown", "panel_figures", "verdict_text"]
 
 
 def _f(value: Any, fmt: str, unit: str = "") -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "–"
-    return f"{value:{fmt}}{(' ' + unit) if unit else ''}"
+    return format_value(value, fmt=fmt, unit=unit)
 
 
 def verdict_text(batch: "MissionBatch", *, run: int = 0) -> str:

@@ -862,9 +862,10 @@ class Workbench:
 def plan_problem(batch: "MissionBatch", *, run: int = 0) -> str | None:
     """Why a mission has no valid plan to show (None when it has one)."""
     sc = batch.scenario
-    if not batch.records and batch.metrics and batch.metrics[run]["docked"]:
+    if not batch.records and batch.metrics and batch.metrics[run]["end"] in ("docked", "collision"):
+        how = "docked" if batch.metrics[run]["docked"] else "in contact (too fast: a collision)"
         return (f"the follower starts within r_dock = {sc.mission.r_dock:g} m of the docking point: "
-                f"it is docked at t = 0, so there is nothing to plan or fly")
+                f"it is {how} at t = 0, so there is nothing to plan or fly")
     if not batch.records or int(batch.records[0].selected[run]) < 0:
         return "the planner found no path to any leader hypothesis"
     sep = started_inside(batch, run=run)
