@@ -116,7 +116,8 @@ def test_small_sweep_writes_every_output(small_sweep: tuple[Path, int, str]) -> 
         if png.is_file():
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     progress, table = text.split("--- stdout ---")
-    assert "sweep [" in progress and "16/16 missions" in progress  # the progress bar, on stderr
+    # the progress, on stderr: not a terminal here, so plain lines and no carriage returns
+    assert "sweep: 16/16 missions 100%" in progress and "\r" not in progress
     assert "success" in table and "95% CI" in table  # the per-point table, on stdout
     # the tidy table: 2x2 grid x 4 seeds, sorted by grid point then seed, both formats agree
     rows = _rows_json(out)

@@ -220,7 +220,7 @@ def bench_sweep(quick: bool) -> dict:
             run_missions(plan.scenarios[0], seeds)
             best_ref = min(best_ref, time.perf_counter() - t)
             with tempfile.TemporaryDirectory() as tmp:
-                store = BatchStore(Path(tmp))
+                store = BatchStore(Path(tmp), plan.identity_hash())
                 jobs = plan_jobs(plan, {}, batch_size=size)
                 t = time.perf_counter()
                 execute(client, plan, jobs, store)

@@ -9,13 +9,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
 
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, clip
+from workbench.formatting import format_value
 
 if TYPE_CHECKING:
     from workbench.scenario import Scenario
@@ -72,17 +75,58 @@ def _approach(text: str) -> str | np.ndarray:
 # --- plan ---------------------------------------------------------------------------
 
 
+PLAN_FIELDS = {
+    "follower": ("follower", "start"), "leader": ("leader", "start"), "leader_velocity": ("leader", "velocity"),
+    "w1": ("planner", "w1"), "w2": ("planner", "w2"), "rs": ("planner", "r_s"), "q": ("planner", "q"),
+}
+"""`workbench plan` options and the scenario fields whose ranges they share."""
+
+PLAN_METRICS = ("t_i", "t_f", "cost", "snap_l2", "snap_l1", "peak_speed", "peak_accel", "peak_tilt_deg",
+                "peak_thrust_accel", "feasible", "infeasible", "initial_rel_speed", "corner_speed_jump",
+                "corner_jerk_jump", "separation", "switch_point", "dock_point")
+
+
+def check_plan_args(args: argparse.Namespace) -> None:
+    """Hold `workbench plan`'s inputs to the scenario's ranges (so a plan here is one a mission could fly).
+
+    Raises:
+        ScenarioError: An option outside its field's range, naming the option.
+    """
+    from workbench.scenario import check_field
+
+    for attr, (section, key) in PLAN_FIELDS.items():
+        value = getattr(args, attr)
+        value = value.tolist() if isinstance(value, np.ndarray) else value
+        check_field(section, key, value, name="--" + attr.replace("_", "-"))
+    if not isinstance(args.approach, str):
+        check_field("planner", "approach", args.approach.tolist(), name="--approach")
+
+
+def _invalid_reason(args: argparse.Namespace) -> str:
+    if isinstance(args.approach, str) and args.approach == "behind" and not np.any(args.leader_velocity):
+        return "--approach behind needs a moving leader (--leader-velocity is zero)"
+    return "the planner's numbers overflow for these inputs"
+
+
 def plan_report(args: argparse.Namespace) -> dict[str, Any]:
-    """Solve one interception (corrected and paper-literal) for `workbench plan`."""
+    """Solve one interception (corrected and paper-literal) for `workbench plan`.
+
+    A plan with status ``invalid`` has no numbers: every metric is None and ``reason``
+    says why.
+    """
     from workbench.planning import plan_interception
     from workbench.planning.paper_literal import functional_value, paper_literal_plan, paper_literal_relative
 
+    check_plan_args(args)
     plan = plan_interception(
         args.follower, args.leader[None, :], args.leader_velocity[None, :],
         w1=args.w1, w2=args.w2, r_s=args.rs, q=args.q, approach=args.approach,
     )
     p = plan.packed
     assert p is not None
+    if plan.status_name(0) == "invalid":
+        return {"status": "invalid", "reason": _invalid_reason(args), **dict.fromkeys(PLAN_METRICS),
+                "paper": {"error": "not computed: the corrected plan is invalid"}}
     t_i, t_f = float(plan.t_i[0]), float(plan.t_f[0])
     switch_point = plan.evaluate([t_i])[0, 0] if t_i > 0 else plan.evaluate([0.0])[0, 0]
     dock_point = plan.evaluate([t_f])[0, 0]
@@ -112,7 +156,7 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
     if lit.exists[0]:
         cost = functional_value(
             paper_literal_relative(lit, 0), t_i=float(lit.t_i[0]), t_f=float(lit.t_f[0]),
-            s=lit.s[0], w1=args.w1, w2=args.w2, q=1.0,
+            s=lit.s[0], w1=args.w1, w2=args.w2, q=args.q,  # the same functional J* minimises
         )
         report["paper"] = {"t_i": float(lit.t_i[0]), "t_f": float(lit.t_f[0]), "cost": cost}
     else:
@@ -121,24 +165,28 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _print_plan(report: dict[str, Any]) -> None:
+    if report["status"] == "invalid":
+        print(f"status  invalid: {report['reason']}")
+        return
+    f = format_value
     rows = [
         ("status", report["status"], ""),
-        ("t_i (phase switch)", f"{report['t_i']:.4f}", "s"),
-        ("t_f (docking)", f"{report['t_f']:.4f}", "s"),
-        ("cost J*", f"{report['cost']:.4f}", ""),
-        ("snap L2", f"{report['snap_l2']:.4f}", "m/s^3.5"),
-        ("peak speed", f"{report['peak_speed']:.3f}", "m/s"),
-        ("peak accel", f"{report['peak_accel']:.3f}", "m/s²"),
-        ("peak tilt", f"{report['peak_tilt_deg']:.2f}", "deg"),
+        ("t_i (phase switch)", f(report["t_i"], digits=5), "s"),
+        ("t_f (docking)", f(report["t_f"], digits=5), "s"),
+        ("cost J*", f(report["cost"], digits=5), ""),
+        ("snap L2", f(report["snap_l2"]), "m/s^3.5"),
+        ("peak speed", f(report["peak_speed"]), "m/s"),
+        ("peak accel", f(report["peak_accel"]), "m/s²"),
+        ("peak tilt", f(report["peak_tilt_deg"]), "deg"),
         ("feasible", "yes" if report["feasible"] else "no: " + ", ".join(report["infeasible"]), ""),
-        ("corner speed jump", f"{report['corner_speed_jump']:.3f}", "m/s"),
+        ("corner speed jump", f(report["corner_speed_jump"]), "m/s"),
     ]
     paper = report["paper"]
     if "error" in paper:
         rows.append(("paper-literal", paper["error"], ""))
     else:
-        rows.append(("paper-literal t_i / t_f", f"{paper['t_i']:.4f} / {paper['t_f']:.4f}", "s"))
-        rows.append(("paper-literal J", f"{paper['cost']:.4f}", f"(corrected is {report['cost']:.4f})"))
+        rows.append(("paper-literal t_i / t_f", f"{f(paper['t_i'], digits=5)} / {f(paper['t_f'], digits=5)}", "s"))
+        rows.append(("paper-literal J", f(paper["cost"], digits=5), f"(corrected is {f(report['cost'], digits=5)})"))
     width = max(len(r[0]) for r in rows)
     for name, value, unit in rows:
         print(f"{name:<{width}}  {value} {unit}".rstrip())
@@ -147,10 +195,10 @@ def _print_plan(report: dict[str, Any]) -> None:
 def _cmd_plan(args: argparse.Namespace) -> int:
     report = plan_report(args)
     if args.json:
-        print(json.dumps(report))
+        print(json.dumps(report, allow_nan=False))
     else:
         _print_plan(report)
-    return 0
+    return 1 if report["status"] == "invalid" else 0
 
 
 # --- derive, bench ------------------------------------------------------------------
@@ -170,26 +218,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return run_bench(only=args.only, as_json=args.json, quick=args.quick)
 
 
-def _progress_bar(label: str, enabled: bool):
-    """A one-line progress bar on stderr (only when asked and stderr is worth drawing on)."""
-    if not enabled:
-        return None
-    state = {"last": -1}
-
-    def show(fraction: float) -> None:
-        pct = int(fraction * 100)
-        if pct == state["last"]:
-            return
-        state["last"] = pct
-        bar = "#" * (pct // 4)
-        sys.stderr.write(f"\r{label} [{bar:<25}] {pct:3d}%")
-        if pct >= 100:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    return show
-
-
 def load_scenario(preset: str, overrides: Sequence[str]) -> "Scenario":
     from workbench.scenario import Scenario
 
@@ -197,27 +225,27 @@ def load_scenario(preset: str, overrides: Sequence[str]) -> "Scenario":
 
 
 def _fmt(v: Any) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.3f}"
-    return str(v)
+    return format_value(v, missing="-")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from workbench.mission import run_missions
 
+    from workbench.progress import progress_bar
+    from workbench.resources import check_memory
+    from workbench.rng import check_seed_count, seed_range
+
     scenario = load_scenario(args.preset, args.set)
-    if args.seeds < 1:
-        raise UsageError("--seeds must be an integer ≥ 1")
-    seeds = np.arange(args.seeds, dtype=np.int64) + scenario.mission.seed
-    bar = _progress_bar(f"{args.seeds} missions", args.seeds > 1 and not args.quiet)
-    batch = run_missions(scenario, seeds, progress=bar)
+    check_seed_count(scenario.mission.seed, args.seeds)  # before any arithmetic or allocation
+    check_memory(scenario, args.seeds, force=args.force, candidate_runs=0)
+    seeds = seed_range(scenario.mission.seed, args.seeds)
+    label = f"{args.seeds} mission{'s' if args.seeds > 1 else ''}"
+    with progress_bar(1.0, label=label, enabled=not args.quiet) as bar:
+        # the table shows no candidate paths: the records need not keep them
+        batch = run_missions(scenario, seeds, progress=bar, candidate_runs=0)
     result = batch.to_json()
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(result, allow_nan=False))
         return 0
     cols = ["seed", "end", "time_to_dock", "plan_vs_flight", "contact_speed", "closest_approach", "tracking_rms",
             "time_at_tilt_limit", "jerk_rms_flown", "peak_tilt_deg", "snap_xy_flown", "replans"]
@@ -236,11 +264,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from workbench.sweep import format_summary, run_sweep
 
-    result = run_sweep(
-        args.preset, vary=args.vary, seeds=args.seeds, out=args.out, scheduler=args.scheduler,
-        workers=args.workers, overrides=args.set, batch_size=args.batch_size, png=not args.no_png,
-        stream=sys.stderr, show_progress=not args.quiet,
-    )
+    try:
+        result = run_sweep(
+            args.preset, vary=args.vary, seeds=args.seeds, out=args.out, scheduler=args.scheduler,
+            workers=args.workers, overrides=args.set, batch_size=args.batch_size, png=not args.no_png,
+            stream=sys.stderr, show_progress=not args.quiet, force=args.force,
+        )
+    except KeyboardInterrupt:
+        return 130  # the sweep said what is on disk, in one line
     if not args.quiet:
         print(format_summary(result))
     what = f"{result.flown} flown" + (", the rest resumed from disk" if result.resumed else "")
@@ -251,11 +282,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_export(args: argparse.Namespace) -> int:
     from workbench.export import export_scenario
 
+    from workbench.progress import progress_bar
+    from workbench.resources import check_memory
+
     scenario = load_scenario(args.preset, args.set)
+    check_memory(scenario, 1, force=args.force, record_particles=300)
+    replaced = check_out_folder(args.out, overwrite=args.overwrite, marker="snapshot.json")
     try:
-        result = export_scenario(scenario, args.out)
+        with progress_bar(1.0, label="flying the mission", enabled=not args.quiet) as bar:
+            result = export_scenario(scenario, args.out, progress=bar)
     except OSError as exc:
         raise UsageError(f"cannot write the snapshot to --out {args.out!r}: {exc.strerror or exc}") from None
+    if replaced:
+        print(f"workbench export: replaced the earlier snapshot in {args.out}", file=sys.stderr)
     for line in (result.image_error, result.viewer_error):
         if line:
             print(f"workbench export: {line}", file=sys.stderr)
@@ -266,13 +305,19 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from workbench.reproduce import reproduce
 
-    if args.seeds < 1:
-        raise UsageError("--seeds must be an integer ≥ 1")
-    bar = _progress_bar("reproducing the paper", not args.quiet)
+    from workbench.progress import progress_bar
+
+    if args.seeds < 1 or args.seeds > MAX_REPRODUCE_SEEDS:
+        raise UsageError(f"--seeds = {clip(str(args.seeds))} is not allowed: must be an integer in "
+                         f"[1, {MAX_REPRODUCE_SEEDS}]")
+    replaced = check_out_folder(args.out, overwrite=args.overwrite, marker="report.json")
     try:
-        result = reproduce(args.out, seeds=args.seeds, progress=(lambda f, _what: bar(f)) if bar else None)
+        with progress_bar(1.0, label="reproducing the paper", enabled=not args.quiet) as bar:
+            result = reproduce(args.out, seeds=args.seeds, progress=lambda f, _what: bar(f))
     except OSError as exc:
         raise UsageError(f"cannot write the report to --out {args.out!r}: {exc.strerror or exc}") from None
+    if replaced:
+        print(f"workbench reproduce: replaced the earlier report in {args.out}", file=sys.stderr)
     if result.image_error:
         print(f"workbench reproduce: {result.image_error}", file=sys.stderr)
     print(f"wrote {args.out}/report.html and report.json ({len(result.rows)} rows, {len(result.figures)} figure files)")
@@ -287,6 +332,56 @@ def _cmd_serve(args: argparse.Namespace) -> int:
               "try 'workbench plan --help'", file=sys.stderr)
         return 1
     return serve(preset=args.preset, host=args.host, port=args.port, allow_origins=args.allow_origin)
+
+
+MAX_REPRODUCE_SEEDS = 10_000
+"""`workbench reproduce --seeds` beyond this would run for days; a typo, not a plan."""
+
+
+def check_out_folder(out: str, *, overwrite: bool, marker: str) -> bool:
+    """Refuse to write into a non-empty folder unless ``overwrite``; True if files will be replaced.
+
+    Args:
+        out: The ``--out`` folder.
+        overwrite: ``--overwrite`` was given.
+        marker: The file an earlier run of the same command leaves (named in the message).
+
+    Raises:
+        UsageError: ``out`` is a file, or a non-empty folder without ``overwrite``.
+    """
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"--out {clip(out)} is a file, not a folder")
+    try:
+        entries = sorted(x.name for x in p.iterdir()) if p.is_dir() else []
+    except OSError as exc:
+        raise UsageError(f"--out {clip(out)} cannot be read ({exc.strerror or exc})") from None
+    if not entries:
+        return False
+    if not overwrite:
+        what = "an earlier one" if marker in entries else f"{len(entries)} other entries (e.g. {clip(entries[0], 40)})"
+        raise UsageError(f"--out {clip(out)} is not empty: it holds {what}; give a new or empty folder, "
+                         f"or --overwrite to write over same-named files")
+    return True
+
+
+_VECTOR_VALUE = re.compile(r"^-(\d|\.\d)[^=]*,")
+
+
+def _join_negative_vectors(argv: Sequence[str]) -> list[str]:
+    """``--follower -2,-6,9`` as ``--follower=-2,-6,9``.
+
+    argparse takes a value starting with ``-`` for an option unless it is a single
+    negative number, so a vector with a negative first component needs the ``=`` form;
+    this writes it for the user.
+    """
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _VECTOR_VALUE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -311,6 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
     r.add_argument("--json", action="store_true", help='print {"missions": [...], "summary": {...}}')
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds what is available")
     r.set_defaults(func=_cmd_run)
 
     w = sub.add_parser("sweep", help="Monte Carlo parameter sweep on Dask (embedded cluster, or --scheduler)")
@@ -327,18 +423,23 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--batch-size", type=int, default=None, help="missions per work unit (default: automatic)")
     w.add_argument("--no-png", action="store_true", help="skip the PNG export of the plots (HTML only)")
     w.add_argument("--quiet", action="store_true", help="no progress bar or summary table")
+    w.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds what is available")
     w.set_defaults(func=_cmd_sweep)
 
     x = sub.add_parser("export", help="write a snapshot of a mission: figures, recording, metrics, offline viewer")
     x.add_argument("preset", help="a preset file or the name of a shipped preset")
     x.add_argument("--out", required=True, metavar="DIR", help="output folder (serve it with python -m http.server)")
     x.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
+    x.add_argument("--overwrite", action="store_true", help="write into a non-empty --out, replacing same-named files")
+    x.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds what is available")
+    x.add_argument("--quiet", action="store_true", help="no progress bar")
     x.set_defaults(func=_cmd_export)
 
     rp = sub.add_parser("reproduce", help="run every paper experiment; write report.html/report.json and figures")
     rp.add_argument("--out", required=True, metavar="DIR", help="output folder")
     rp.add_argument("--seeds", type=int, default=10, help="seeds per statistical experiment (default 10)")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp.add_argument("--overwrite", action="store_true", help="write into a non-empty --out, replacing same-named files")
     rp.set_defaults(func=_cmd_reproduce)
 
     d = sub.add_parser("derive", help="print the symbolic derivations of the planners (sympy, checked)")
@@ -375,9 +476,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     an explicit empty ``argv`` (``main([])``, as from Python) prints the help instead.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    given = argv is not None
+    args = parser.parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else list(argv)))
     if args.command is None:
-        if argv is not None:
+        if given:
             parser.print_help()
             return 0
         args = parser.parse_args(["serve"])
@@ -387,6 +489,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"workbench {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted", file=sys.stderr)
         return 130
 
 

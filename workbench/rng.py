@@ -66,6 +66,41 @@ def stream_seed(seed: int, *keys: int) -> np.uint64:
     return np.uint64(h)
 
 
+SEED_MAX = 2**63 - 1
+"""Largest seed: seeds are int64 (``mission.seed`` and every seed derived from it)."""
+
+
+def check_seed_count(first: int, count: int, *, name: str = "--seeds") -> int:
+    """``count`` if the seeds ``first … first + count − 1`` all fit in int64, else an error.
+
+    Checked before any arithmetic, so a count that would run past `SEED_MAX` is refused
+    instead of wrapping to negative seeds no scenario accepts.
+
+    Args:
+        first: The first seed (``mission.seed``), in [0, SEED_MAX].
+        count: How many (≥ 1).
+        name: The option named in the error.
+
+    Raises:
+        ParameterError: ``count`` < 1 or the last seed would pass `SEED_MAX`.
+    """
+    from workbench.errors import ParameterError, require_int
+
+    first = require_int("mission.seed", first, 0, SEED_MAX)
+    most = SEED_MAX - first + 1
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 1 <= int(count) <= most:
+        raise ParameterError(
+            name, count, f"an integer in [1, {most}] (mission.seed = {first}, and the last seed "
+                         f"mission.seed + {name.lstrip('-')} − 1 may not pass 2^63 − 1 = {SEED_MAX})")
+    return int(count)
+
+
+def seed_range(first: int, count: int, *, name: str = "--seeds") -> np.ndarray:
+    """The seeds ``first, first + 1, …, first + count − 1`` as int64 (see `check_seed_count`)."""
+    count = check_seed_count(first, count, name=name)
+    return np.int64(first) + np.arange(count, dtype=np.int64)
+
+
 # Stream identifiers: one per consumer of randomness in a mission.
 STREAM_SENSOR = 1
 STREAM_ESTIMATOR = 2

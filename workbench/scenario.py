@@ -40,10 +40,13 @@ def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = Fa
     def check(key: str, value: Any) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(key, value, allowed)
-        if integer and (not float(value).is_integer()):
+        if integer and isinstance(value, float) and not value.is_integer():  # also NaN and inf
             raise ScenarioError(key, value, allowed)
-        v = int(value) if integer else float(value)
-        if not math.isfinite(v):
+        try:  # a TOML integer may have hundreds of digits: too large for a float
+            v = int(value) if integer else float(value)
+        except OverflowError:
+            raise ScenarioError(key, value, allowed) from None
+        if isinstance(v, float) and not math.isfinite(v):
             raise ScenarioError(key, value, allowed)
         if lo is not None and (v < lo or (lo_open and v == lo)):
             raise ScenarioError(key, value, allowed)
@@ -62,9 +65,15 @@ def _vec(*, nonzero: bool = False, bound: float = 1e5) -> tuple[Validator, str]:
             raise ScenarioError(key, value, allowed)
         out = []
         for x in value:
-            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or abs(x) > bound:
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
                 raise ScenarioError(key, value, allowed)
-            out.append(float(x))
+            try:
+                fx = float(x)
+            except OverflowError:  # an integer with hundreds of digits
+                raise ScenarioError(key, value, allowed) from None
+            if not math.isfinite(fx) or abs(fx) > bound:
+                raise ScenarioError(key, value, allowed)
+            out.append(fx)
         if nonzero and not any(out):
             raise ScenarioError(key, value, allowed)
         return tuple(out)
@@ -76,7 +85,7 @@ def _choice(*options: str) -> tuple[Validator, str]:
     allowed = "one of " + ", ".join(repr(o) for o in options)
 
     def check(key: str, value: Any) -> Any:
-        if value not in options:
+        if not isinstance(value, str) or value not in options:
             raise ScenarioError(key, value, allowed)
         return value
 
@@ -210,6 +219,13 @@ class MissionSpec:
     seed: int = _spec(0, _num(0, 2**63 - 1, integer=True), "random seed")
 
 
+FOLLOWER_INERTIA_HZ = 0.35
+"""kg·m²·Hz.  The attitude PID has fixed gains and runs once per physics step, so a
+lighter vehicle needs a faster loop: it flips over at once below about
+``0.2–0.25 kg·m²·Hz / physics_rate`` (measured from 100 Hz to 10 kHz, independent of
+the mass); the scenario keeps a margin above that."""
+
+
 _SECTIONS: dict[str, type] = {
     "leader": LeaderSpec,
     "follower": FollowerSpec,
@@ -262,13 +278,25 @@ class Scenario:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(source, "(file)", f"valid TOML ({exc})") from None
+        except RecursionError:  # tomllib recurses once per level of nested arrays/tables
+            raise ScenarioError(source, "(file)", "TOML nested at most a few hundred levels deep") from None
         return cls.from_dict(data)
 
     @classmethod
     def load(cls, path: str | Path) -> "Scenario":
-        """Read a preset file (a name like ``default`` looks in the shipped presets)."""
+        """Read a preset file (a name like ``default`` looks in the shipped presets).
+
+        Raises:
+            ScenarioError: No such preset, an unreadable or non-UTF-8 file, or bad content.
+        """
         p = resolve_preset(path)
-        return cls.from_toml(p.read_text(encoding="utf-8"), source=str(p))
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ScenarioError("preset", str(p), f"a UTF-8 text (TOML) file (byte {exc.start} is not UTF-8)") from None
+        except OSError as exc:
+            raise ScenarioError("preset", str(p), f"a readable file ({exc.strerror or exc})") from None
+        return cls.from_toml(text, source=str(p))
 
     def with_overrides(self, assignments: Iterable[str]) -> "Scenario":
         """Apply ``section.key=value`` overrides (values in TOML syntax, bare words as strings)."""
@@ -302,6 +330,12 @@ class Scenario:
             raise ScenarioError(
                 "mission.replan_period", m.replan_period, f"a multiple of the physics step 1/{m.physics_rate:g} s"
             )
+        floor = FOLLOWER_INERTIA_HZ / m.physics_rate
+        if self.follower.inertia < floor:
+            raise ScenarioError(
+                "follower.inertia", self.follower.inertia,
+                f"≥ {FOLLOWER_INERTIA_HZ:g} kg·m²·Hz / mission.physics_rate = {floor:.3g} kg·m²: the attitude "
+                f"loop at {m.physics_rate:g} Hz cannot hold a lighter vehicle (raise mission.physics_rate)")
         if self.estimator.sensor_rate > m.physics_rate:
             raise ScenarioError("estimator.sensor_rate", self.estimator.sensor_rate,
                                 f"≤ mission.physics_rate = {m.physics_rate:g}")
@@ -328,17 +362,9 @@ class Scenario:
 
     def to_toml(self) -> str:
         """TOML text that `from_toml` reads back to an equal scenario."""
-        lines: list[str] = []
-        data = self.to_dict()
-        for key in ("name", "description"):
-            if key in data:
-                lines.append(f"{key} = {_toml_value(data[key])}")
-        for section in _SECTIONS:
-            lines.append("")
-            lines.append(f"[{section}]")
-            for key, value in data[section].items():
-                lines.append(f"{key} = {_toml_value(value)}")
-        return "\n".join(lines).lstrip("\n") + "\n"
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
 
 
 def _build_section(name: str, cls: type, values: Mapping[str, Any], base: Any) -> Any:
@@ -352,6 +378,26 @@ def _build_section(name: str, cls: type, values: Mapping[str, Any], base: Any) -
     return replace(base, **updates)
 
 
+def check_field(section: str, key: str, value: Any, *, name: str | None = None) -> Any:
+    """``value`` checked against the range of the scenario field ``section.key``.
+
+    For inputs that are not scenarios but take the same quantities (``workbench plan``).
+
+    Args:
+        section, key: The field, e.g. ``("planner", "w1")``.
+        value: The value to check.
+        name: The name to report instead of ``section.key`` (e.g. ``"--w1"``).
+
+    Raises:
+        ScenarioError: Out of the field's range.
+    """
+    spec = {f.name: f for f in fields(_SECTIONS[section])}[key]
+    try:
+        return spec.metadata["check"](f"{section}.{key}", value)
+    except ScenarioError as exc:
+        raise ScenarioError(name or exc.name, exc.value, f"{exc.allowed} (as {section}.{key})") from None
+
+
 def field_docs() -> dict[str, dict[str, tuple[Any, str, str]]]:
     """``{section: {key: (default, allowed, doc)}}`` for help texts and the UI."""
     out: dict[str, dict[str, tuple[Any, str, str]]] = {}
@@ -361,29 +407,21 @@ def field_docs() -> dict[str, dict[str, tuple[Any, str, str]]]:
 
 
 def parse_value(raw: str) -> Any:
-    """A command-line value in TOML syntax; anything TOML cannot read is a string."""
+    """A command-line value in TOML syntax; anything TOML cannot read is a string.
+
+    Raises:
+        ScenarioError: The value nests too deep for the TOML parser.
+    """
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         return raw
+    except RecursionError:
+        raise ScenarioError("--set", raw, "a value nested at most a few hundred levels deep") from None
 
 
 def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
 
 
 PRESET_DIR = package_dir("presets")
@@ -392,12 +430,15 @@ PRESET_DIR = package_dir("presets")
 
 def resolve_preset(path: str | Path) -> Path:
     """A preset path, or the name of a shipped preset (``paper_fig5_ideal``)."""
-    p = Path(path)
-    if p.is_file():
-        return p
-    for candidate in (PRESET_DIR / p, PRESET_DIR / f"{p}.toml"):
-        if candidate.is_file():
-            return candidate
+    try:
+        p = Path(path)
+        if p.is_file():
+            return p
+        for candidate in (PRESET_DIR / p, PRESET_DIR / f"{p}.toml"):
+            if candidate.is_file():
+                return candidate
+    except (OSError, ValueError):  # a name too long for the file system, or with a NUL byte
+        pass
     names = ", ".join(sorted(x.stem for x in PRESET_DIR.glob("*.toml"))) or "(none)"
     raise ScenarioError("preset", str(path), f"an existing TOML file or a shipped preset: {names}")
 

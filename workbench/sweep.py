@@ -8,10 +8,14 @@ batched simulator (`run_missions`) on Dask workers: an embedded `LocalCluster` b
 default, or the cluster whose scheduler address is given.
 
 Nothing is lost: every finished batch is written, as soon as it streams back, to its own
-small JSON file under ``DIR/batches/`` (temp name, then `os.replace`).  Running the same
-command again skips the missions already on disk; ``DIR/manifest.json`` (the scenario's
-TOML text, the vary axes, the seeds) makes sure it *is* the same command.  The final
-outputs are assembled from the batch files alone:
+small JSON file under ``DIR/batches/`` (atomically, `workbench.io`).  Running the same
+command again skips the missions already on disk; ``DIR/manifest.json`` (the scenario,
+the vary axes, the seeds) makes sure it *is* the same command.  One sweep at a time
+holds ``DIR`` (an exclusive lock on ``DIR/.sweep.lock``), and every batch file carries
+the hash of its sweep's manifest and a digest of its own content: on a resume, a batch
+of another sweep, an edited one, or one that does not match the schema (`METRIC_TYPES`,
+finite numbers only) is dropped, said so, and flown again.  The final outputs are
+assembled from the batch files alone:
 
 * ``missions.csv`` / ``missions.parquet``: one row per mission (grid point index, grid
   values, seed, every mission metric), sorted by grid point then seed;
@@ -24,6 +28,7 @@ outputs are assembled from the batch files alone:
 from __future__ import annotations
 
 import csv
+import fcntl
 import hashlib
 import itertools
 import json
@@ -31,17 +36,18 @@ import logging
 import math
 import os
 import sys
-import time
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager, nullcontext, suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from workbench.errors import WorkbenchError
+from workbench.errors import WorkbenchError, clip
 from workbench.formatting import format_value
+from workbench.io import atomic_path, remove_leftovers, write_json_atomic
+from workbench.progress import ProgressBar
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -49,7 +55,15 @@ if TYPE_CHECKING:
     from workbench.scenario import Scenario
 
 MANIFEST_NAME = "manifest.json"
+LOCK_NAME = ".sweep.lock"
 BATCH_DIR = "batches"
+BATCH_KEYS = frozenset({"sweep", "point", "missions", "digest"})
+MAX_AXIS_VALUES = 1000
+"""Most values one ``--vary`` axis may have."""
+MAX_GRID_POINTS = 10_000
+"""Most grid points a sweep may have (the product of its axes)."""
+ROW_BYTES = 4096
+"""Memory per mission of the assembled table (rows, summary and files), for the resource check."""
 MANIFEST_KIND = "workbench-sweep"
 SCHEDULER_TIMEOUT_S = 5.0
 """How long to wait for a ``--scheduler`` to answer before giving up."""
@@ -117,7 +131,9 @@ class SweepPlan:
     @property
     def seeds(self) -> np.ndarray:
         """The seeds flown at every grid point, ``mission.seed + 0..N-1``."""
-        return np.arange(self.n_seeds, dtype=np.int64) + self.base.mission.seed
+        from workbench.rng import seed_range
+
+        return seed_range(self.base.mission.seed, self.n_seeds)
 
     @property
     def n_missions(self) -> int:
@@ -134,16 +150,31 @@ class SweepPlan:
 
     def token(self) -> str:
         """A short hash of the sweep's identity (names its Dask tasks)."""
+        return self.identity_hash()[:12]
+
+    def identity_hash(self) -> str:
+        """The hash of the sweep's identity that every batch file carries."""
         text = json.dumps(manifest_identity(self.manifest()), sort_keys=True)
-        return hashlib.blake2b(text.encode(), digest_size=6).hexdigest()
+        return hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
 
 
 def manifest_identity(manifest: Mapping[str, Any]) -> dict[str, Any]:
-    """The parts of a manifest that must match for a resume: scenario, axes, seeds."""
+    """The parts of a manifest that must match for a resume: scenario, axes, seeds.
+
+    The scenario is compared as parsed TOML, so a different TOML writer (layout, quoting)
+    does not make the same sweep look like another one.
+    """
+    import tomllib
+
     vary = manifest.get("vary")
+    text = manifest.get("scenario_toml")
+    try:
+        scenario = tomllib.loads(text) if isinstance(text, str) else text
+    except (tomllib.TOMLDecodeError, RecursionError):
+        scenario = text
     return {
-        "scenario_toml": manifest.get("scenario_toml"),
-        "vary": [[v.get("key"), v.get("values")] for v in vary] if isinstance(vary, list) else vary,
+        "scenario": scenario,
+        "vary": [[v.get("key"), v.get("values")] for v in vary if isinstance(v, dict)] if isinstance(vary, list) else vary,
         "seeds": manifest.get("seeds"),
     }
 
@@ -212,6 +243,8 @@ def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int,
         text = text[1:-1].strip()
     hint = (f"--vary {key}={spec}: cannot parse {spec!r}: expected a list V1,V2,... "
             f"or a range START:STOP:COUNT (COUNT ≥ 2 values, both ends included)")
+    too_many = (f"--vary {clip(key)}={clip(spec)}: at most {MAX_AXIS_VALUES} values per axis "
+                f"(and {MAX_GRID_POINTS} grid points in all)")
     try:
         if ":" in text:
             parts = [p.strip() for p in text.split(":")]
@@ -221,12 +254,16 @@ def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int,
             count = int(parts[2])
             if count < 2 or not (math.isfinite(start) and math.isfinite(stop)):
                 raise ValueError
+            if count > MAX_AXIS_VALUES:  # before anything is allocated
+                raise SweepError(too_many)
             raw = [_clean(v) for v in np.linspace(start, stop, count)]
         else:
+            if text.count(",") >= MAX_AXIS_VALUES:
+                raise SweepError(too_many)
             raw = [float(p) for p in text.split(",")]
             if not raw or not all(math.isfinite(v) for v in raw):
                 raise ValueError
-    except ValueError:
+    except (ValueError, OverflowError):
         raise SweepError(hint) from None
     values: list[float | int] = []
     for v in raw:
@@ -261,11 +298,14 @@ def plan_sweep(
     """
     from workbench.scenario import Scenario, ScenarioError
 
+    from workbench.rng import check_seed_count
+
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise SweepError(f"--seeds must be an integer ≥ 1, got {seeds!r}")
+        raise SweepError(f"--seeds must be an integer ≥ 1, got {clip(repr(seeds))}")
     if not vary:
         raise SweepError("give at least one --vary KEY=SPEC, e.g. --vary planner.w1=0.5,1,2")
     base = Scenario.load(preset).with_overrides(overrides)
+    check_seed_count(base.mission.seed, seeds)
     axes: list[Axis] = []
     for item in vary:
         if "=" not in item:
@@ -282,6 +322,10 @@ def plan_sweep(
             except ScenarioError as exc:
                 raise ScenarioError(exc.name, exc.value, f"{exc.allowed} (in --vary {key}={spec})") from None
         axes.append(Axis(key=key, spec=spec, values=values))
+    n_points = math.prod(len(a.values) for a in axes)
+    if n_points > MAX_GRID_POINTS:
+        raise SweepError(f"--vary: the grid has {n_points} points ({' x '.join(str(len(a.values)) for a in axes)}); "
+                         f"a sweep has at most {MAX_GRID_POINTS}")
     points: list[dict[str, float | int]] = []
     scenarios: list[Scenario] = []
     for combo in itertools.product(*(a.values for a in axes)):
@@ -316,7 +360,8 @@ def run_batch(scenario_toml: str, seeds: Sequence[int]) -> list[dict[str, Any]]:
     from workbench.scenario import Scenario
 
     scenario = Scenario.from_toml(scenario_toml)
-    batch = run_missions(scenario, np.asarray(list(seeds), dtype=np.int64), parallel=False)
+    # no candidate paths in the records: the table never shows them, and they are most of a record
+    batch = run_missions(scenario, np.asarray(list(seeds), dtype=np.int64), parallel=False, candidate_runs=0)
     return batch.to_json()["missions"]
 
 
@@ -346,59 +391,157 @@ class Job:
     seeds: tuple[int, ...]
 
 
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number a batch may hold")
+
+
+def batch_digest(sweep: str, point: int, missions: Any) -> str:
+    """The digest a batch file carries of its own content (catches any edit)."""
+    text = json.dumps({"sweep": sweep, "point": point, "missions": missions}, sort_keys=True, allow_nan=False)
+    return hashlib.blake2b(text.encode(), digest_size=16).hexdigest()
+
+
+def validate_missions(missions: Any, wanted: set[int]) -> list[dict[str, Any]]:
+    """``missions`` if it is a list of mission rows of the sweep's schema, else `ValueError`.
+
+    A row holds exactly ``seed`` and the `METRIC_TYPES` keys; booleans are booleans,
+    strings strings, integers non-negative integers, and every float is finite (or
+    None: a metric that does not apply); seeds are this sweep's, each at most once.
+    """
+    if not isinstance(missions, list) or not missions:
+        raise ValueError("no missions")
+    expected = {"seed", *METRIC_TYPES}
+    seen: set[int] = set()
+    for m in missions:
+        if not isinstance(m, dict):
+            raise ValueError("a mission is not a table")
+        keys = set(m)
+        if keys != expected:
+            extra, missing = sorted(keys - expected), sorted(expected - keys)
+            raise ValueError("keys differ from the schema" + (f": unknown {clip(', '.join(map(str, extra)))}" if extra else "")
+                             + (f": missing {clip(', '.join(missing))}" if missing else ""))
+        seed = m["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed not in wanted or seed in seen:
+            raise ValueError(f"seed {clip(repr(seed))} is not one of this sweep's (or repeats)")
+        seen.add(seed)
+        for key, kind in METRIC_TYPES.items():
+            v = m[key]
+            ok = {
+                "bool": lambda x: isinstance(x, bool),
+                "string": lambda x: isinstance(x, str),
+                "int": lambda x: isinstance(x, int) and not isinstance(x, bool) and x >= 0,
+                "float": lambda x: x is None or (isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                 and math.isfinite(x)),
+            }.get(kind, lambda x: True)(v)
+            if not ok:
+                raise ValueError(f"{key} = {clip(repr(v))} is not a valid {kind}")
+    return missions
+
+
 class BatchStore:
     """The finished batches of a sweep, one JSON file each under ``DIR/batches/``.
 
     Args:
         out: The sweep's output directory.
+        sweep: The sweep's `SweepPlan.identity_hash`, carried by every batch file.
     """
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, sweep: str = "") -> None:
         self.dir = Path(out) / BATCH_DIR
+        self.sweep = sweep
 
-    def write(self, point: int, missions: list[dict[str, Any]]) -> Path:
-        """Store one finished batch atomically (temp file, fsync, `os.replace`)."""
-        self.dir.mkdir(parents=True, exist_ok=True)
+    def write(self, point: int, missions: list[dict[str, Any]], *, wanted: set[int] | None = None) -> Path:
+        """Store one finished batch atomically (temp file, fsync, `os.replace`).
+
+        Raises:
+            SweepError: The batch does not match the schema (e.g. a NaN metric): it is not written.
+        """
         seeds = [int(m["seed"]) for m in missions]
+        try:
+            validate_missions(missions, wanted if wanted is not None else set(seeds))
+            digest = batch_digest(self.sweep, point, missions)
+        except ValueError as exc:
+            raise SweepError(f"grid point {point}: a flown batch does not match the sweep's schema ({exc}); "
+                             f"not written") from None
+        self.dir.mkdir(parents=True, exist_ok=True)
         path = self.dir / f"p{point:05d}_s{min(seeds)}-{max(seeds)}_n{len(seeds)}.json"
-        tmp = self.dir / f".{path.name}.{os.getpid()}.tmp"
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump({"point": point, "missions": missions}, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        write_json_atomic(path, {"sweep": self.sweep, "point": point, "missions": missions, "digest": digest},
+                          indent=None)
         return path
 
     def files(self) -> list[Path]:
         """The finished batch files (sorted by name)."""
         return sorted(self.dir.glob("p*.json")) if self.dir.is_dir() else []
 
+    def _read(self, path: Path, plan: SweepPlan, wanted: set[int]) -> tuple[int, list[dict[str, Any]]]:
+        data = json.loads(path.read_text(encoding="utf-8"), parse_constant=_reject_constant)
+        if not isinstance(data, dict) or set(data) != BATCH_KEYS:
+            raise ValueError("not a batch of this version (keys differ)")
+        if data["sweep"] != self.sweep:
+            raise ValueError("made by another sweep")
+        point = data["point"]
+        if isinstance(point, bool) or not isinstance(point, int) or not 0 <= point < len(plan.points):
+            raise ValueError("grid point outside this sweep")
+        missions = validate_missions(data["missions"], wanted)
+        if data["digest"] != batch_digest(self.sweep, point, missions):
+            raise ValueError("its content was changed after it was written")
+        return point, missions
+
     def load(self, plan: SweepPlan, *, stream: TextIO | None = None) -> dict[tuple[int, int], dict[str, Any]]:
-        """Every finished mission, ``{(point, seed): row}`` (first copy wins; leftovers of
-        interrupted writes are removed, unreadable files reported and removed)."""
-        if self.dir.is_dir():
-            for tmp in self.dir.glob(".*.tmp"):
-                with suppress(OSError):
-                    tmp.unlink()
+        """Every finished mission, ``{(point, seed): row}`` (first copy wins).
+
+        Leftovers of interrupted writes are removed; a batch file that does not validate
+        (another sweep's, edited, off the schema, unreadable) is reported in one line,
+        removed, and its missions are flown again.
+        """
+        remove_leftovers(self.dir)
         wanted = set(int(s) for s in plan.seeds)
         done: dict[tuple[int, int], dict[str, Any]] = {}
+        dropped: list[str] = []
         for path in self.files():
             try:
-                data = json.loads(path.read_text(encoding="utf-8"))
-                point = int(data["point"])
-                missions = data["missions"]
-                if not (0 <= point < len(plan.points)) or not all(int(m["seed"]) in wanted for m in missions):
-                    raise ValueError("grid point or seeds outside this sweep")
-            except (OSError, ValueError, KeyError, TypeError) as exc:
-                if stream is not None:
-                    print(f"sweep: dropping unreadable batch file {path.name} ({exc}); its missions run again",
-                          file=stream)
+                point, missions = self._read(path, plan, wanted)
+            except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+                dropped.append(f"{path.name} ({clip(str(exc), 120)})")
                 with suppress(OSError):
                     path.unlink()
                 continue
             for m in missions:
                 done.setdefault((point, int(m["seed"])), m)
+        if dropped and stream is not None:
+            more = f" and {len(dropped) - 3} more" if len(dropped) > 3 else ""
+            print(f"sweep: dropped {len(dropped)} batch file(s) that do not validate, their missions fly again: "
+                  f"{'; '.join(dropped[:3])}{more}", file=stream)
         return done
+
+
+@contextmanager
+def lock_out_dir(out: Path) -> Iterator[None]:
+    """Hold ``out`` exclusively for one sweep (``out/.sweep.lock``, released on exit).
+
+    Raises:
+        SweepError: Another sweep holds it, or it cannot be created.
+    """
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fh = open(out / LOCK_NAME, "a+", encoding="utf-8")
+    except OSError as exc:
+        raise SweepError(f"--out {clip(str(out))}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = clip(fh.read().strip(), 20) or "?"
+            raise SweepError(f"--out {clip(str(out))} is in use by another sweep right now (pid {holder}); "
+                             f"wait for it to finish, or give another --out") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        yield
+    finally:
+        fh.close()  # closing releases the lock
 
 
 def check_out_dir(out: Path, plan: SweepPlan) -> bool:
@@ -410,7 +553,7 @@ def check_out_dir(out: Path, plan: SweepPlan) -> bool:
     """
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {out} is a file, not a directory")
-    if not out.is_dir() or not any(out.iterdir()):
+    if not out.is_dir() or not any(p.name != LOCK_NAME for p in out.iterdir()):
         return False
     path = out / MANIFEST_NAME
     if not path.is_file():
@@ -424,19 +567,13 @@ def check_out_dir(out: Path, plan: SweepPlan) -> bool:
             f"--out {out}: {MANIFEST_NAME} is not a sweep manifest; give a new or empty directory") from None
     mine, theirs = manifest_identity(plan.manifest()), manifest_identity(stored)
     if mine != theirs:
-        names = {"scenario_toml": "preset/--set", "vary": "--vary", "seeds": "--seeds"}
+        names = {"scenario": "preset/--set", "vary": "--vary", "seeds": "--seeds"}
         diff = ", ".join(names[k] for k in mine if mine[k] != theirs.get(k))
         raise SweepError(
             f"--out {out} holds a sweep made by a different command (differs in {diff}); "
             f"re-run that command to resume it, or give a new --out"
         )
     return True
-
-
-def _write_json_atomic(path: Path, data: Any) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def plan_jobs(plan: SweepPlan, done: Mapping[tuple[int, int], Any], *, batch_size: int) -> list[Job]:
@@ -477,11 +614,12 @@ def check_address(address: str) -> None:
         proto, loc = parse_address(address)
         if proto not in backends:
             raise ValueError(f"unknown scheme {proto!r}; known: {', '.join(sorted(backends))}")
-        if proto != "inproc":
-            parse_host_port(loc)
+        if proto == "inproc":  # lives inside one process: never one the command line can reach
+            raise ValueError("an inproc:// scheduler exists only inside its own Python process")
+        parse_host_port(loc)
     except (ValueError, TypeError) as exc:
-        raise SweepError(
-            f"--scheduler {address!r} is not a scheduler address ({exc}); expected tcp://host:port") from None
+        raise SweepError(f"--scheduler {clip(repr(address))} is not a scheduler address ({clip(str(exc), 120)}); "
+                         f"expected tcp://host:port") from None
 
 
 @contextmanager
@@ -492,14 +630,15 @@ def open_client(
 
     Args:
         scheduler: Address of a running scheduler (``tcp://host:port``); None starts a
-            LocalCluster on this machine (processes, one thread each).
+            LocalCluster on this machine (processes, one thread each) in a helper process
+            of its own session (`workbench.local_cluster`).
         workers: LocalCluster worker processes (default: the number of cores).
         timeout: Seconds to wait for ``scheduler`` to answer.
 
     Raises:
         SweepError: The scheduler does not answer within ``timeout``.
     """
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler is not None:
         check_address(scheduler)
@@ -515,21 +654,28 @@ def open_client(
             with suppress(Exception):
                 client.close(timeout=10)
         return
+    from workbench.local_cluster import local_cluster
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None, silence_logs=logging.ERROR,
-    )
-    try:
-        client = Client(cluster, set_as_default=False)
+    with local_cluster(n) as address:  # in its own session: see `workbench.local_cluster`
+        client = Client(address, timeout=timeout * 6, set_as_default=False)
         try:
             yield client
         finally:
-            with suppress(Exception):
+            with _quiet("distributed"), suppress(Exception):  # no shutdown chatter
                 client.close(timeout=10)
+
+
+@contextmanager
+def _quiet(logger: str) -> Iterator[None]:
+    """Silence ``logger`` for a block (its level is restored after)."""
+    log = logging.getLogger(logger)
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
     finally:
-        with suppress(Exception):
-            cluster.close(timeout=20)
+        log.setLevel(level)
 
 
 def worker_slots(client: "Client") -> int:
@@ -540,61 +686,13 @@ def worker_slots(client: "Client") -> int:
     return 1
 
 
-class Progress:
-    """A progress bar on a stream: redrawn in place on a terminal, a line per 10 % otherwise.
-
-    Args:
-        total: Missions to fly.
-        stream: Where to draw (None: silent).
-        label: Text before the bar.
-    """
-
-    def __init__(self, total: int, *, stream: TextIO | None, label: str = "sweep") -> None:
-        self.total, self.done, self.stream, self.label = total, 0, stream, label
-        self.t0 = time.perf_counter()
-        self._tty = bool(stream is not None and hasattr(stream, "isatty") and stream.isatty())
-        self._last_draw = 0.0
-        self._last_decile = -1
-        self._drawn = False
-
-    def advance(self, n: int) -> None:
-        """Count ``n`` more finished missions."""
-        self.done += n
-        if self.stream is None or self.total <= 0:
-            return
-        now = time.perf_counter()
-        frac = min(self.done / self.total, 1.0)
-        if self._tty:
-            if now - self._last_draw < 0.1 and self.done < self.total:
-                return
-            self._last_draw = now
-        else:
-            decile = int(frac * 10)
-            if decile == self._last_decile:
-                return
-            self._last_decile = decile
-        rate = self.done / max(now - self.t0, 1e-9)
-        bar = "#" * int(frac * 25)
-        line = f"{self.label} [{bar:<25}] {self.done}/{self.total} missions {frac * 100:3.0f}% {rate:,.0f}/s"
-        self.stream.write(("\r" + line) if self._tty else (line + "\n"))
-        self.stream.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        """End the bar's line."""
-        if self.stream is not None and self._tty and self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._drawn = False
-
-
 def execute(
     client: "Client",
     plan: SweepPlan,
     jobs: Sequence[Job],
     store: BatchStore,
     *,
-    progress: Progress | None = None,
+    progress: ProgressBar | None = None,
     retries: int = TASK_RETRIES,
 ) -> int:
     """Fly ``jobs`` on the cluster, writing each batch to ``store`` as it finishes.
@@ -625,6 +723,7 @@ def execute(
         key=keys, retries=retries, pure=False,
     )
     by_key = {f.key: j for f, j in zip(futures, jobs)}
+    wanted = set(int(x) for x in plan.seeds)
     flown = 0
     try:
         for fut in as_completed(futures, loop=client.loop):
@@ -636,11 +735,11 @@ def execute(
                     f"batch of grid point {job.point} (seeds {job.seeds[0]}..{job.seeds[-1]}) failed on the "
                     f"cluster: {type(exc).__name__}: {exc}; finished batches are kept, re-run to resume"
                 ) from None
-            store.write(job.point, missions)
+            store.write(job.point, missions, wanted=wanted)
             fut.release()
             flown += len(missions)
             if progress is not None:
-                progress.advance(len(missions))
+                progress.update(len(missions))
     finally:
         with suppress(Exception):
             pending = [f for f in futures if not f.done()]
@@ -880,6 +979,7 @@ def run_sweep(
     png: bool = True,
     stream: TextIO | None = sys.stderr,
     show_progress: bool = True,
+    force: bool = False,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its outputs.
 
@@ -897,22 +997,92 @@ def run_sweep(
         png: Also export the figures as PNG.
         stream: Where progress and notes go (None: silent).
         show_progress: Draw the progress bar.
+        force: Run even when the memory estimate exceeds what this machine has available.
 
     Raises:
-        SweepError, ScenarioError: Bad input (before any work), a failed batch.
-        KeyboardInterrupt: Interrupted; every finished batch is on disk.
+        SweepError, ScenarioError: Bad input (before any work), a failed batch, ``out``
+            held by another sweep.
+        ResourceError: The sweep would not fit in memory (and not ``force``).
+        KeyboardInterrupt: Interrupted; every finished batch is on disk (one line on ``stream`` says so).
     """
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
-        raise SweepError(f"--workers must be an integer ≥ 1, got {workers!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise SweepError(f"--workers must be an integer ≥ 1, got {clip(repr(workers))}")
     if workers is not None and scheduler is not None:
         raise SweepError(
             "--workers sizes the embedded cluster; with --scheduler the cluster's own workers run the sweep")
-    if batch_size is not None and (isinstance(batch_size, bool) or batch_size < 1):
-        raise SweepError(f"--batch-size must be an integer ≥ 1, got {batch_size!r}")
+    if batch_size is not None and (isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1):
+        raise SweepError(f"--batch-size must be an integer ≥ 1, got {clip(repr(batch_size))}")
+    if scheduler is not None:
+        check_address(scheduler)
     plan = plan_sweep(preset, vary=vary, seeds=seeds, overrides=overrides)
+    check_sweep_memory(plan, workers=None if scheduler else (workers or os.cpu_count() or 1),
+                       batch_size=batch_size, force=force)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {clip(str(out))} is a file, not a directory")
+    # a given scheduler is reached first: unreachable, nothing is created
+    remote = open_client(scheduler=scheduler) if scheduler is not None else nullcontext(None)
+    with remote as client, lock_out_dir(out):
+        try:
+            return _run_locked(plan, out, preset=preset, overrides=overrides, scheduler=scheduler, workers=workers,
+                               batch_size=batch_size, png=png, stream=stream, show_progress=show_progress,
+                               client=client)
+        except KeyboardInterrupt:
+            if stream is not None:
+                store = BatchStore(out, plan.identity_hash())
+                n_done = _missions_on_disk(store)
+                print(f"sweep interrupted: {n_done} of {plan.n_missions} missions are on disk in {store.dir}; "
+                      f"run the same command again to finish", file=stream)
+            raise
+
+
+def check_sweep_memory(plan: SweepPlan, *, workers: int | None, batch_size: int | None, force: bool = False) -> None:
+    """Refuse a sweep whose local workers or assembled table would not fit in memory.
+
+    Args:
+        plan: The sweep.
+        workers: Local worker processes (None: a remote cluster flies, only the table is local).
+        batch_size: Missions per batch (default: the largest automatic batch).
+        force: Never refuse.
+
+    Raises:
+        ResourceError: Over the budget (`workbench.resources.check_budget`).
+    """
+    from workbench.resources import BATCH_OVERHEAD_BYTES, check_budget, estimate_memory, format_bytes
+
+    batch = min(batch_size or MAX_BATCH, plan.n_seeds)
+    per_batch = max(sum(estimate_memory(sc, batch, candidate_runs=0).parts.values()) for sc in plan.scenarios)
+    per_seed = per_batch / batch
+    local = 0 if workers is None else workers * (BATCH_OVERHEAD_BYTES + per_batch)
+    table = plan.n_missions * ROW_BYTES
+    what = (f"{plan.n_missions} missions ({len(plan.points)} grid points x --seeds {plan.n_seeds}: "
+            f"{format_bytes(table)} of table)" + (f" on {workers} local workers flying batches of {batch} x "
+                                                  f"{format_bytes(per_seed)} per seed" if workers else ""))
+    check_budget(local + table, what, force=force)
+
+
+def _missions_on_disk(store: BatchStore) -> int:
+    n = 0
+    for path in store.files():
+        with suppress(ValueError, IndexError):
+            n += int(path.stem.rsplit("_n", 1)[1])
+    return n
+
+
+def _run_locked(
+    plan: SweepPlan, out: Path, *, preset: str | Path, overrides: Sequence[str], scheduler: str | None,
+    workers: int | None, batch_size: int | None, png: bool, stream: TextIO | None, show_progress: bool,
+    client: "Client | None" = None,
+) -> SweepResult:
+    """`run_sweep` once ``out`` is locked (``client``: the given scheduler's, else None)."""
     resumed = check_out_dir(out, plan)
-    store = BatchStore(out)
+    store = BatchStore(out, plan.identity_hash())
+    if not resumed:  # written first: an unwritable --out fails here, before any work
+        manifest = plan.manifest() | {"preset": str(preset), "overrides": list(overrides)}
+        try:
+            write_json_atomic(out / MANIFEST_NAME, manifest)
+        except OSError as exc:
+            raise SweepError(f"--out {clip(str(out))}: cannot write there ({exc.strerror or exc})") from None
     done = store.load(plan, stream=stream) if resumed else {}
     remaining = plan.n_missions - sum(1 for p in range(len(plan.points)) for s in plan.seeds if (p, int(s)) in done)
 
@@ -923,11 +1093,9 @@ def run_sweep(
         # every kernel in the cache, so all local workers (now, and on a resume) load it
         # and agree with each other and with `workbench run`
         warm_worker(plan.scenarios[0].to_toml())
-    with _maybe_client(remaining > 0 or scheduler is not None, scheduler=scheduler, workers=workers) as client:
-        out.mkdir(parents=True, exist_ok=True)
-        manifest = plan.manifest() | {"preset": str(preset), "overrides": list(overrides)}
-        if not resumed:
-            _write_json_atomic(out / MANIFEST_NAME, manifest)
+    local = _maybe_client(remaining > 0 and client is None, scheduler=None, workers=workers)
+    with local as embedded:
+        client = client if client is not None else embedded
         if remaining > 0:
             assert client is not None
             slots = workers or worker_slots(client)
@@ -938,24 +1106,15 @@ def run_sweep(
                 print(f"sweep: {len(plan.points)} grid points x {plan.n_seeds} seeds = {plan.n_missions} missions "
                       f"({on_disk}{remaining} to fly in {len(jobs)} batches of ≤ {size}) on "
                       f"{'the cluster at ' + scheduler if scheduler else f'{slots} local workers'}", file=stream)
-            progress = Progress(remaining, stream=stream if show_progress else None)
-            try:
+            with ProgressBar(remaining, label="sweep", unit="missions", stream=stream if show_progress else None,
+                             delay=0.0) as progress:
                 flown = execute(client, plan, jobs, store, progress=progress)
-            except KeyboardInterrupt:
-                progress.close()
-                if stream is not None:
-                    n_done = plan.n_missions - remaining + progress.done
-                    print(f"sweep interrupted: {n_done} of {plan.n_missions} missions are on disk in "
-                          f"{store.dir}; run the same command again to finish", file=stream)
-                raise
-            finally:
-                progress.close()
 
     done = store.load(plan, stream=stream)
     rows = assemble(plan, done)
     summary = summarise_points(plan, rows)
     files = write_tables(plan, rows, out)
-    _write_json_atomic(out / "summary.json", {
+    write_json_atomic(out / "summary.json", {
         "axes": [{"key": a.key, "values": list(a.values)} for a in plan.axes],
         "seeds": {"count": plan.n_seeds, "first": int(plan.base.mission.seed)},
         "points": summary,

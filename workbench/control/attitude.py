@@ -52,6 +52,7 @@ from workbench.dynamics.vehicle import (
     P_MOTOR_TAU,
     P_TILT,
     P_TMAX,
+    P_VMAX,
     P_YAW_KP,
     VehicleParams,
 )
@@ -74,6 +75,11 @@ C_A_ACH = 20
 C_OBS_INIT = 23
 N_CTRL = 24
 
+SPEED_GOVERNOR_RATE = 5.0
+"""1/s.  Near the speed limit the acceleration along the velocity is capped at
+``rate · (v_max − |v|)``, so the speed settles on the limit within about 1/rate and
+above it the vehicle brakes: a speed limit the flight holds, not only the planner."""
+
 MIN_VERTICAL_THRUST_FRACTION = 0.05
 """Floor of the commanded vertical thrust as a fraction of the weight: keeps ``T > 0`` and
 the thrust axis in the upper hemisphere when ``u_z < −g`` is asked for."""
@@ -93,6 +99,8 @@ def g_kin_force(
 ) -> tuple[float, float, float]:
     """The clamped thrust vector that `g_kin` turns into set-points, N (world).
 
+    ``u`` first loses any part along the velocity that would push the speed past the
+    vehicle's ``max_speed`` (`SPEED_GOVERNOR_RATE`); then
     ``f = m (u + g ẑ)`` (+ ``k_d |v| v`` when the vehicle compensates drag), then clamped:
     vertical part at least `MIN_VERTICAL_THRUST_FRACTION`·m·g; tilt at most ``max_tilt`` by
     shrinking the horizontal part; ``|f| ≤ thrust_max`` by shrinking the horizontal part
@@ -100,9 +108,21 @@ def g_kin_force(
 
     Args:
         ux, uy, uz: Commanded acceleration, m/s² (world).
-        vx, vy, vz: Current velocity, m/s (used only for drag compensation).
+        vx, vy, vz: Current velocity, m/s (for the speed limit and drag compensation).
         par: Packed vehicle parameters.
     """
+    vmax = par[P_VMAX]
+    sp2 = vx * vx + vy * vy + vz * vz
+    if sp2 > 0.0 and vmax < math.inf:
+        # speed governor: no acceleration along v beyond what brings |v| to v_max
+        sp = math.sqrt(sp2)
+        along = (ux * vx + uy * vy + uz * vz) / sp
+        cap = SPEED_GOVERNOR_RATE * (vmax - sp)
+        if along > cap:
+            k = (along - cap) / sp
+            ux -= k * vx
+            uy -= k * vy
+            uz -= k * vz
     m = par[P_MASS]
     fx = m * ux
     fy = m * uy

@@ -14,7 +14,7 @@ P_JX, P_JY, P_JZ 1-3  principal inertia, kg·m²
 P_KDRAG         4     body drag coefficient k_d, N/(m/s)²
 P_TMAX          5     maximum thrust, N
 P_TILT          6     maximum commanded tilt, rad
-P_VMAX          7     maximum speed, m/s (feasibility only; not enforced by the loop)
+P_VMAX          7     maximum speed, m/s (inf: none); `g_kin` never accelerates past it
 P_ATT_KP        8     roll/pitch PID proportional gain, N·m/rad
 P_ATT_KI        9     roll/pitch PID integral gain, N·m/(rad·s)
 P_ATT_KD        10    roll/pitch PID derivative gain, N·m·s/rad
@@ -69,7 +69,9 @@ class VehicleParams:
         drag_coefficient: Body drag k_d in ``f_d = -k_d |v| v`` (world frame), N/(m/s)² (>= 0).
         thrust_to_weight: Maximum thrust over weight m·g (> 1, default 2).
         max_tilt: Maximum commanded tilt of the thrust axis, rad (in (0, π/2), default 35°).
-        max_speed: Speed limit used by feasibility checks, m/s (> 0).
+        max_speed: Speed limit, m/s (> 0; default ``inf``, none).  The outer loop holds it
+            (`workbench.control.attitude.g_kin_force` stops accelerating along the
+            velocity as the speed nears it), and the planner's feasibility checks use it.
         att_kp: Roll/pitch PID P gain, N·m/rad (> 0).
         att_ki: Roll/pitch PID I gain, N·m/(rad·s) (>= 0).
         att_kd: Roll/pitch PID D gain, N·m·s/rad (>= 0).
@@ -97,7 +99,7 @@ class VehicleParams:
     drag_coefficient: float = 0.1
     thrust_to_weight: float = 2.0
     max_tilt: float = math.radians(35.0)
-    max_speed: float = 10.0
+    max_speed: float = math.inf
     att_kp: float = 0.42485
     att_ki: float = 0.10425
     att_kd: float = 0.36199
@@ -109,8 +111,15 @@ class VehicleParams:
     bias_tau: float = DEFAULT_BIAS_TAU
 
     def __post_init__(self) -> None:
-        positive = ("mass", "max_speed", "att_kp", "att_filter_n", "yaw_rate_kp")
+        positive = ("mass", "att_kp", "att_filter_n", "yaw_rate_kp")
         nonneg = ("drag_coefficient", "att_ki", "att_kd", "motor_tau", "bias_tau")
+        try:
+            vmax = float(self.max_speed)
+        except (TypeError, ValueError):
+            vmax = math.nan
+        if not vmax > 0.0:  # NaN fails too; inf means no limit
+            raise ParameterError("max_speed", self.max_speed, "a number > 0 (inf: no limit)")
+        object.__setattr__(self, "max_speed", vmax)
         for name in positive:
             v = require_finite(name, getattr(self, name))
             if not v > 0.0:

@@ -31,6 +31,7 @@ import numpy as np
 from workbench import GRAVITY
 from workbench.dynamics.vehicle import VehicleParams
 from workbench.estimation.adapter import make_estimator
+from workbench.mission.compact import RECORD_CANDIDATES, compact_record
 from workbench.mission.flight import (
     FOLLOWER,
     STATUS_ACTIVE,
@@ -279,7 +280,9 @@ def run_missions(
         newly = choice.committed & ~committed
         commit_time[newly] = t
         committed = choice.committed
-        rec = choice.record
+        # bounded per re-plan, and no views into the estimator; with no candidate paths kept,
+        # the flown candidate alone is (the metrics need no other)
+        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1)
         records.append(rec if keep_candidates >= r_runs else replace(rec, paths=rec.paths[:keep_candidates].copy()))
         if record_particles:
             particles.append(est.particle_sample(record_particles))
