@@ -289,7 +289,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     check_memory(scenario, 1, force=args.force, record_particles=300)
     replaced = check_out_folder(args.out, overwrite=args.overwrite, marker="snapshot.json")
     try:
-        with progress_bar(1.0, label="flying the mission", enabled=not args.quiet) as bar:
+        # on a terminal only: the command's own lines (what was written, what failed) stay alone
+        with progress_bar(1.0, label="flying the mission", enabled=not args.quiet, lines=False) as bar:
             result = export_scenario(scenario, args.out, progress=bar)
     except OSError as exc:
         raise UsageError(f"cannot write the snapshot to --out {args.out!r}: {exc.strerror or exc}") from None

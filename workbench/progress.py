@@ -38,17 +38,20 @@ class ProgressBar:
         unit: Name of a unit (``"missions"``); empty for a fraction shown in %.
         stream: Where to draw (None: nothing).
         delay: Show nothing until the work has run this long, s.
+        lines: Off a terminal, write plain lines (else nothing).
     """
 
     def __init__(self, total: float, *, label: str, unit: str = "", stream: TextIO | None = None,
-                 delay: float = 1.0) -> None:
+                 delay: float = 1.0, lines: bool = True) -> None:
         self.total = float(total)
         self.done = 0.0
         self.label, self.unit, self.stream, self.delay = label, unit, stream, float(delay)
         self._t0 = time.monotonic()
         self._decile = -1
         self._bar: Any = None
-        if stream is not None and is_terminal(stream):
+        if stream is not None and not lines and not is_terminal(stream):
+            self.stream = None
+        if self.stream is not None and is_terminal(stream):
             from tqdm import tqdm
 
             fmt = None if unit else "{desc} {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
@@ -101,6 +104,7 @@ class ProgressBar:
 
 
 def progress_bar(total: float, *, label: str, unit: str = "", enabled: bool = True,
-                 stream: TextIO | None = None, delay: float = 1.0) -> ProgressBar:
+                 stream: TextIO | None = None, delay: float = 1.0, lines: bool = True) -> ProgressBar:
     """A `ProgressBar` on ``stream`` (default stderr), silent when not ``enabled``."""
-    return ProgressBar(total, label=label, unit=unit, stream=(stream or sys.stderr) if enabled else None, delay=delay)
+    return ProgressBar(total, label=label, unit=unit, stream=(stream or sys.stderr) if enabled else None,
+                       delay=delay, lines=lines)

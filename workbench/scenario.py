@@ -30,10 +30,11 @@ Validator = Callable[[str, Any], Any]
 def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
          integer: bool = False) -> tuple[Validator, str]:
     parts = []
+    shown = (lambda x: str(int(x))) if integer else (lambda x: f"{x:g}")  # integers exactly (2^63 − 1)
     if lo is not None:
-        parts.append(f"{'>' if lo_open else '≥'} {lo:g}")
+        parts.append(f"{'>' if lo_open else '≥'} {shown(lo)}")
     if hi is not None:
-        parts.append(f"{'<' if hi_open else '≤'} {hi:g}")
+        parts.append(f"{'<' if hi_open else '≤'} {shown(hi)}")
     kind = "an integer" if integer else "a number"
     allowed = f"{kind} {' and '.join(parts)}" if parts else f"a finite {kind[2:] if integer else 'number'}"
 

@@ -509,9 +509,9 @@ class BatchStore:
             for m in missions:
                 done.setdefault((point, int(m["seed"])), m)
         if dropped and stream is not None:
-            more = f" and {len(dropped) - 3} more" if len(dropped) > 3 else ""
+            more = f" and {len(dropped) - 5} more" if len(dropped) > 5 else ""
             print(f"sweep: dropped {len(dropped)} batch file(s) that do not validate, their missions fly again: "
-                  f"{'; '.join(dropped[:3])}{more}", file=stream)
+                  f"{'; '.join(dropped[:5])}{more}", file=stream)
         return done
 
 
@@ -827,21 +827,18 @@ def write_tables(plan: SweepPlan, rows: Sequence[Mapping[str, Any]], out: Path) 
 
     columns = list(rows[0].keys()) if rows else ["point", *(a.key for a in plan.axes), "seed"]
     csv_path, pq_path = out / "missions.csv", out / "missions.parquet"
-    tmp = csv_path.with_name(f".{csv_path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+    with atomic_path(csv_path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
         writer.writerows(rows)
-    os.replace(tmp, csv_path)
     types = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "string": pa.string()}
     arrays = {}
     for c in columns:
         kind = _column_type(c, plan)
         values = [r.get(c) for r in rows]
         arrays[c] = pa.array(values, type=types[kind]) if kind in types else pa.array(values)
-    tmp = pq_path.with_name(f".{pq_path.name}.{os.getpid()}.tmp")
-    pq.write_table(pa.table(arrays), tmp)
-    os.replace(tmp, pq_path)
+    with atomic_path(pq_path) as tmp:
+        pq.write_table(pa.table(arrays), tmp)
     return [csv_path, pq_path]
 
 
@@ -924,7 +921,8 @@ def write_plots(
     written = []
     for name, fig in figs.items():
         path = out / f"{name}.html"
-        fig.write_html(path, include_plotlyjs=True, full_html=True)
+        with atomic_path(path, fsync=False) as tmp:
+            fig.write_html(tmp, include_plotlyjs=True, full_html=True)
         written.append(path)
     if png:
         import plotly.io as pio
