@@ -131,6 +131,7 @@ def test_plan_options_never_crash(option: str, text: str) -> None:
 
     args = ["plan", "--follower", "0,0,0", "--leader", "10,3,0", "--leader-velocity", "4,0,0", option, text, "--json"]
     out_buf, err_buf = io.StringIO(), io.StringIO()
+    rc: Any
     with redirect_stdout(out_buf), redirect_stderr(err_buf):
         try:
             rc = main(args)

@@ -12,8 +12,9 @@ import socket
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import msgspec
 import pytest
@@ -22,12 +23,13 @@ import zstandard
 from viser import _messages
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
+from websockets.typing import Origin, Subprotocol
 
 from workbench.app.origin import OriginPolicy, normalise_origin
 from workbench.app.server import MAX_UPLOADS, NOTE_CHARS, Workbench
 from workbench.errors import ParameterError
 
-SUBPROTOCOL = f"viser-v{viser.__version__}"
+SUBPROTOCOL = Subprotocol(f"viser-v{viser.__version__}")
 SECRET = "TOPSECRET-" + "x" * 400
 
 
@@ -109,7 +111,8 @@ def test_a_foreign_origin_is_refused_in_the_handshake(wb: Workbench, origin: str
     url = f"ws://{host.format(port=port)}" if host else ws_url(wb)
     sock = socket.create_connection(("127.0.0.1", port))
     with pytest.raises(InvalidStatus) as exc:
-        with connect(url, sock=sock, origin=origin, subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=None) as ws:
+        with connect(url, sock=sock, origin=Origin(origin) if origin else None, subprotocols=[SUBPROTOCOL],
+                 open_timeout=10, max_size=None) as ws:
             frames_within(ws, 1.0)
     assert exc.value.response.status_code == 403
     assert b"Origin is not allowed" in exc.value.response.body
@@ -120,7 +123,7 @@ def test_a_repeated_origin_or_host_header_is_refused(wb: Workbench) -> None:
     port = wb.server.get_port()
     for extra in ({"Origin": f"http://127.0.0.1:{port}"}, {"Host": "evil.example"}):
         with pytest.raises(InvalidStatus) as exc:
-            with connect(ws_url(wb), origin=f"http://127.0.0.1:{port}", additional_headers=extra,
+            with connect(ws_url(wb), origin=Origin(f"http://127.0.0.1:{port}"), additional_headers=extra,
                          subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=None) as ws:
                 frames_within(ws, 1.0)
         assert exc.value.response.status_code == 403
@@ -133,7 +136,8 @@ def test_the_served_page_and_non_browser_clients_connect(wb: Workbench, origin: 
     origin = origin.format(port=port) if origin else None
     url = f"ws://localhost:{port}" if origin and "localhost" in origin else ws_url(wb)
     sock = socket.create_connection(("127.0.0.1", port))
-    with connect(url, sock=sock, origin=origin, subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=None) as ws:
+    with connect(url, sock=sock, origin=Origin(origin) if origin else None, subprotocols=[SUBPROTOCOL],
+                 open_timeout=10, max_size=None) as ws:
         frames = frames_within(ws, 2.0)
     assert "Aerial Docking Workbench" in decoded(frames)  # the panel label: it reads the UI
 

@@ -230,7 +230,6 @@ def _fmt(v: Any) -> str:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from workbench.mission import run_missions
-
     from workbench.progress import progress_bar
     from workbench.resources import check_memory
     from workbench.rng import check_seed_count, seed_range
@@ -281,7 +280,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_export(args: argparse.Namespace) -> int:
     from workbench.export import export_scenario
-
     from workbench.progress import progress_bar
     from workbench.resources import check_memory
 
@@ -304,9 +302,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from workbench.reproduce import reproduce
-
     from workbench.progress import progress_bar
+    from workbench.reproduce import reproduce
 
     if args.seeds < 1 or args.seeds > MAX_REPRODUCE_SEEDS:
         raise UsageError(f"--seeds = {clip(str(args.seeds))} is not allowed: must be an integer in "

@@ -73,7 +73,8 @@ class MemoryEstimate:
         """``1000000 missions (flight log … 3.1 TiB; …)``."""
         largest = sorted(self.parts.items(), key=lambda kv: -kv[1])[:3]
         detail = "; ".join(f"{name} {format_bytes(b)}" for name, b in largest if b > 0)
-        return f"{self.seeds} mission{'s' if self.seeds != 1 else ''} ({format_bytes(self.per_seed)} per seed: {detail})"
+        plural = "s" if self.seeds != 1 else ""
+        return f"{self.seeds} mission{plural} ({format_bytes(self.per_seed)} per seed: {detail})"
 
 
 def format_bytes(n: float) -> str:

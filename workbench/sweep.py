@@ -174,7 +174,8 @@ def manifest_identity(manifest: Mapping[str, Any]) -> dict[str, Any]:
         scenario = text
     return {
         "scenario": scenario,
-        "vary": [[v.get("key"), v.get("values")] for v in vary if isinstance(v, dict)] if isinstance(vary, list) else vary,
+        "vary": ([[v.get("key"), v.get("values")] for v in vary if isinstance(v, dict)]
+                 if isinstance(vary, list) else vary),
         "seeds": manifest.get("seeds"),
     }
 
@@ -296,9 +297,8 @@ def plan_sweep(
     Raises:
         SweepError: Bad keys, specs, counts; `ScenarioError` for out-of-range values.
     """
-    from workbench.scenario import Scenario, ScenarioError
-
     from workbench.rng import check_seed_count
+    from workbench.scenario import Scenario, ScenarioError
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise SweepError(f"--seeds must be an integer ≥ 1, got {clip(repr(seeds))}")
@@ -418,7 +418,8 @@ def validate_missions(missions: Any, wanted: set[int]) -> list[dict[str, Any]]:
         keys = set(m)
         if keys != expected:
             extra, missing = sorted(keys - expected), sorted(expected - keys)
-            raise ValueError("keys differ from the schema" + (f": unknown {clip(', '.join(map(str, extra)))}" if extra else "")
+            raise ValueError("keys differ from the schema"
+                             + (f": unknown {clip(', '.join(map(str, extra)))}" if extra else "")
                              + (f": missing {clip(', '.join(missing))}" if missing else ""))
         seed = m["seed"]
         if isinstance(seed, bool) or not isinstance(seed, int) or seed not in wanted or seed in seen:

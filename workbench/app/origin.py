@@ -26,8 +26,9 @@ import http
 import ipaddress
 import logging
 import threading
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Iterable
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 from websockets.asyncio.server import Server as WebsocketsServer
@@ -204,6 +205,8 @@ def install_origin_check(
     ws_server.process_request = process_request
     ws = server._websock_server
     loop = ws._background_event_loop
+    if loop is None:  # pragma: no cover - found above, so it runs
+        return
     for conn in tuple(getattr(ws, "_live_connections", {}).values()):
         req = getattr(conn, "request", None)
         if req is None:

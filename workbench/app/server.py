@@ -30,7 +30,7 @@ from workbench.app.network import url_for
 from workbench.app.origin import OriginPolicy, install_origin_check
 from workbench.app.panel_plots import metrics_markdown, panel_figures, verdict_text
 from workbench.app.scene import SceneView, build_scene_data, camera_pose, started_inside
-from workbench.errors import WorkbenchError, clip, excerpt
+from workbench.errors import WorkbenchError, clip
 from workbench.scenario import PRESET_DIR, Scenario, ScenarioError, field_docs
 
 if TYPE_CHECKING:

@@ -12,6 +12,7 @@ sees every candidate; only what is stored for plots and the UI is cut.
 from __future__ import annotations
 
 from dataclasses import fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -46,7 +47,7 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
         has = np.flatnonzero(sel >= 0)
         score[has, sel[has]] = np.inf  # the flown candidate is always kept
         cols = np.sort(np.argpartition(-score, keep - 1, axis=1)[:, :keep], axis=1)
-    updates: dict[str, object] = {}
+    updates: dict[str, Any] = {}
     for f in fields(record):
         value = getattr(record, f.name)
         if not isinstance(value, np.ndarray):
