@@ -120,10 +120,18 @@ NUDGE_START = 1e-8
 """First relative nudge of the top weight when modes nearly coincide (doubled as needed)."""
 NUDGE_MAX = 1e-5
 
-_GRID_T = np.geomspace(0.03, 100.0, 30)
-"""Phase durations of the coarse cold-start table, s (shared by both phases)."""
-_GRID_T_INSIDE = np.geomspace(0.02, 100.0, 48)
-"""Durations of the 1-D table for phase 2 alone, s."""
+_GRID_T = np.geomspace(0.03, 100.0, 31)
+"""Phase durations of the cold-start tables, s (both phases, and phase 2 alone)."""
+_GRID_T.setflags(write=False)
+_TAYLOR_TERMS = 12
+"""Terms of each Taylor expansion of a phase's matrices."""
+_TAYLOR_REACH = 0.1
+"""An expansion is used only within ``|δ| ≤ 0.1/ρ`` and ``|δ| ≤ 2.5 %`` of its centre
+(the series converge within about ``0.5/ρ``, and within ``T`` of ``T``), where 12 terms
+leave ~1e-14 relative; elsewhere a phase is solved exactly."""
+_TAYLOR_T_MIN = 0.02
+_TAYLOR_T_MAX = 60.0
+_TAYLOR_MAX_CENTRES = 1200
 
 _FLOOR_RHO_T = 0.02
 """Shortest phase: ``ρ T ≥ 0.02`` (ρ the fastest mode); below it the modes are too
@@ -306,62 +314,46 @@ def smooth_modes(order: int, c2: float, c3: float, q: float) -> SmoothModes:
     return SmoothModes(m, weights, nudge, eig, lam_re, lam_im, kind, ref, vre, vim, omega, rho)
 
 
+def _taylor_centres(rho: float) -> np.ndarray:
+    """Expansion centres, s: steps of 5 % of T, at most ``2·_TAYLOR_REACH/ρ``."""
+    out = [_TAYLOR_T_MIN]
+    while out[-1] < _TAYLOR_T_MAX and len(out) < _TAYLOR_MAX_CENTRES:
+        t = out[-1]
+        out.append(t + min(0.05 * t, 2.0 * _TAYLOR_REACH / rho))
+    return np.array(out)
+
+
 # =========================================================================================
 # numba kernels
 # =========================================================================================
 
-
-@njit(cache=True)
-def _invert(a: np.ndarray, out: np.ndarray, n: int, w: np.ndarray) -> bool:
-    """``out = a⁻¹`` (n × n) by Gauss–Jordan with partial pivoting; False if singular."""
-    for i in range(n):
-        for j in range(n):
-            w[i, j] = a[i, j]
-            w[i, n + j] = 1.0 if i == j else 0.0
-    for col in range(n):
-        p = col
-        best = abs(w[col, col])
-        for r in range(col + 1, n):
-            v = abs(w[r, col])
-            if v > best:
-                best = v
-                p = r
-        if not (best > 0.0) or not math.isfinite(best):
-            return False
-        if p != col:
-            for j in range(2 * n):
-                tmp = w[col, j]
-                w[col, j] = w[p, j]
-                w[p, j] = tmp
-        inv = 1.0 / w[col, col]
-        for j in range(2 * n):
-            w[col, j] *= inv
-        for r in range(n):
-            if r != col:
-                f = w[r, col]
-                if f != 0.0:
-                    for j in range(2 * n):
-                        w[r, j] -= f * w[col, j]
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = w[i, n + j]
-    return True
+# matrices kept per phase evaluation: the value-function matrix, its first and second
+# derivative in the phase duration, and the map from end states to mode amplitudes
+_W_M, _W_MD, _W_MDD, _W_BINV = 0, 1, 2, 3
+_MAX_SAMPLES = 129
+_START_MARGIN = 0.05
+"""Grid basins whose best cell is within 5 % of the best cell's cost are polished too
+(the cell spacing alone can misorder two basins by a few per cent)."""
+_MAX_STARTS = 3
+_SCOUT_EVALS = 3
+"""Evaluations spent in each basin before the best is finished."""
+_GTOL = 1e-11
+"""Newton stops when both energies are below ``_GTOL·(w1 + w2)``."""
 
 
 @njit(cache=True)
-def _phase_mats(
+def _basis_ends(
     m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray,
-    vre: np.ndarray, vim: np.ndarray, omega: np.ndarray, cw: np.ndarray, T: float,
-    F0: np.ndarray, FT: np.ndarray, far: np.ndarray, Binv: np.ndarray, M: np.ndarray,
-    Md: np.ndarray, Mdd: np.ndarray, W: np.ndarray, X: np.ndarray,
-) -> bool:
-    """One phase of duration ``T``: the value-function matrix ``M`` and its T-derivatives.
+    vre: np.ndarray, vim: np.ndarray, T: float, F: np.ndarray, far: np.ndarray,
+) -> None:
+    """Derivatives 0…_ND−1 of every basis function at both ends of ``[0, T]``.
 
-    Fills ``F0``/``FT`` (derivatives 0…_ND−1 of each basis function at the start / end,
-    (_ND, 2m)), ``far`` (each function's complex value at its far end, (2m, 2)),
-    ``Binv`` (end states → amplitudes) and ``M``, ``M'``, ``M''`` (2m × 2m).
+    ``F[0]``/``F[1]``: at the start / end, (_ND, 2m); ``far``: each function's complex
+    exponential at the end where it is not referenced (1 for the polynomial part).
     """
     n = 2 * m
+    F0 = F[0]
+    FT = F[1]
     er = 1.0
     ei = 0.0
     for k in range(n):
@@ -392,47 +384,112 @@ def _phase_mats(
                 ei = 0.0
         far[k, 0] = er
         far[k, 1] = ei
-        for j in range(_ND):
-            if kd == _K_SIN:
-                at_ref = vim[j, k]
-                at_far = vre[j, k] * ei + vim[j, k] * er
-            else:
-                at_ref = vre[j, k]
-                at_far = vre[j, k] * er - vim[j, k] * ei
-            if ref[k] == 1:
-                FT[j, k] = at_ref
-                F0[j, k] = at_far
-            else:
-                F0[j, k] = at_ref
-                FT[j, k] = at_far
-    # boundary matrix: rows = derivatives 0…m−1 at the start, then at the end
+        Fr = FT if ref[k] == 1 else F0
+        Ff = F0 if ref[k] == 1 else FT
+        if kd == _K_SIN:
+            for j in range(_ND):
+                Fr[j, k] = vim[j, k]
+                Ff[j, k] = vre[j, k] * ei + vim[j, k] * er
+        else:
+            for j in range(_ND):
+                Fr[j, k] = vre[j, k]
+                Ff[j, k] = vre[j, k] * er - vim[j, k] * ei
+
+
+@njit(cache=True)
+def _phase_mats(
+    m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray,
+    vre: np.ndarray, vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: int,
+    cw: np.ndarray, T: float, F: np.ndarray, far: np.ndarray, PM: np.ndarray,
+    X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
+) -> bool:
+    """One phase of duration ``T``, exactly: ``M``, ``M'``, ``M''`` and ``B⁻¹`` into ``PM``.
+
+    ``M`` (2m × 2m) is the value-function matrix (the optimal cost of the phase is
+    ``ζᵀ M ζ`` for end states ``ζ = (x(0), x(T))``), ``B⁻¹`` maps ``ζ`` to the basis
+    amplitudes; ``F``, ``far`` as in `_basis_ends`.
+    """
+    n = 2 * m
+    _basis_ends(m, lre, lim, kind, ref, vre, vim, T, F, far)
+    F0 = F[0]
+    FT = F[1]
+    # boundary matrix B (rows: derivatives 0…m−1 at the start, then at the end), LU
     for j in range(m):
         for k in range(n):
             X[j, k] = F0[j, k]
             X[m + j, k] = FT[j, k]
-    if not _invert(X, Binv, n, W):
-        return False
-    # K = FTᵀ Ω FT − F0ᵀ Ω F0 (cost of an extremal as boundary terms), M = B⁻ᵀ K B⁻¹
+    for c in range(n):
+        p = c
+        best = abs(X[c, c])
+        for r in range(c + 1, n):
+            v = abs(X[r, c])
+            if v > best:
+                best = v
+                p = r
+        if not (best > 0.0) or not math.isfinite(best):
+            return False
+        piv[c] = p
+        if p != c:
+            for k in range(n):
+                tmp = X[c, k]
+                X[c, k] = X[p, k]
+                X[p, k] = tmp
+        inv = 1.0 / X[c, c]
+        for r in range(c + 1, n):
+            f = X[r, c] * inv
+            X[r, c] = f
+            if f != 0.0:
+                for k in range(c + 1, n):
+                    X[r, k] -= f * X[c, k]
+    Binv = PM[_W_BINV]
+    for col in range(n):
+        # column `col` of B⁻¹: solve B x = e_col (rows permuted as in the LU)
+        for r in range(n):
+            OF[0, r] = 1.0 if r == col else 0.0
+        for c in range(n):
+            p = piv[c]
+            if p != c:
+                tmp = OF[0, c]
+                OF[0, c] = OF[0, p]
+                OF[0, p] = tmp
+        for r in range(n):
+            s = OF[0, r]
+            for k in range(r):
+                s -= X[r, k] * OF[0, k]
+            OF[0, r] = s
+        for r in range(n - 1, -1, -1):
+            s = OF[0, r]
+            for k in range(r + 1, n):
+                s -= X[r, k] * Binv[k, col]
+            Binv[r, col] = s / X[r, r]
+    # K = FTᵀ Ω FT − F0ᵀ Ω F0 (the cost of an extremal as boundary terms), Ω sparse
+    M = PM[_W_M]
+    Md = PM[_W_MD]
+    Mdd = PM[_W_MDD]
+    for a in range(n):
+        for b in range(n):
+            Md[a, b] = 0.0  # Ω FT, then Ω F0 in Mdd (both as scratch)
+            Mdd[a, b] = 0.0
+    for e in range(omn):
+        r = omr[e]
+        c = omc[e]
+        v = omv[e]
+        for b in range(n):
+            Md[r, b] += v * FT[c, b]
+            Mdd[r, b] += v * F0[c, b]
     for a in range(n):
         for b in range(a, n):
             s = 0.0
             for r in range(n):
-                o0 = 0.0
-                oT = 0.0
-                for c in range(n):
-                    om = omega[r, c]
-                    if om != 0.0:
-                        o0 += om * F0[c, b]
-                        oT += om * FT[c, b]
-                s += FT[r, a] * oT - F0[r, a] * o0
-            W[a, b] = s
-            W[b, a] = s
-    # X = K B⁻¹
+                s += FT[r, a] * Md[r, b] - F0[r, a] * Mdd[r, b]
+            OF[a, b] = s
+            OF[b, a] = s
+    # M = B⁻ᵀ K B⁻¹
     for a in range(n):
         for b in range(n):
             s = 0.0
             for c in range(n):
-                s += W[a, c] * Binv[c, b]
+                s += OF[a, c] * Binv[c, b]
             X[a, b] = s
     for a in range(n):
         for b in range(a, n):
@@ -441,9 +498,9 @@ def _phase_mats(
                 s += Binv[c, a] * X[c, b]
             M[a, b] = s
             M[b, a] = s
-    # Riccati equation of the value function in its end time:
+    # the value function obeys a Riccati equation in its end time:
     #   M' = C̄ − M Ā − Āᵀ M − M b̄ b̄ᵀ M / c_m,  M'' its derivative
-    # (Ā shifts the end state, b̄ is the last end-state component, C̄ = diag of c_0…c_{m−1})
+    # (Ā shifts the end state, b̄ picks its last component, C̄ = diag(c_0 … c_{m−1}))
     cm = cw[m]
     for a in range(n):
         for b in range(a, n):
@@ -465,7 +522,163 @@ def _phase_mats(
                 v -= Md[b, a - 1]
             Mdd[a, b] = v
             Mdd[b, a] = v
-    return True
+    return math.isfinite(M[0, 0]) and math.isfinite(M[n - 1, n - 1])
+
+
+@njit(cache=True)
+def _expand_kernel(
+    m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray,
+    vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: int, cw: np.ndarray,
+    centres: np.ndarray, tay: np.ndarray, tbi: np.ndarray,
+) -> None:
+    """Taylor expansions of one phase's matrices about each duration in ``centres``.
+
+    ``tay[e, w, j]``: coefficient of ``δ^j`` of ``M`` (w = 0), ``M'`` (1) and ``M''`` (2)
+    at ``centres[e] + δ`` (upper triangle packed row by row), from the Riccati recursion
+    ``(j+1) A_{j+1} = −A_j Ā − Āᵀ A_j − Σ_i (A_i b̄)(A_{j−i} b̄)ᵀ / c_m (+ C̄ for j = 0)``
+    on ``A_j = M^{(j)}/j!``; ``tbi[e, j]``: coefficients of ``B⁻¹`` from
+    ``Σ_{i≤j} B_i X_{j−i} = δ_{j0} I``, where each column of ``B`` varies as one exponential.
+    """
+    n = 2 * m
+    nk = tay.shape[2]  # K + 1 terms
+    na = nk + 2
+    F = np.empty((2, _ND, n))
+    far = np.empty((n, 2))
+    PM = np.empty((4, n, n))
+    X = np.empty((n, n))
+    OF = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    A = np.empty((na, n, n))
+    Bc = np.empty((nk, n, n))
+    tmp = np.empty((n, n))
+    cm = cw[m]
+    for e in range(centres.shape[0]):
+        T = centres[e]
+        _phase_mats(m, lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, T, F, far, PM, X, piv, OF)
+        for a in range(n):
+            for b in range(n):
+                A[0, a, b] = PM[_W_M, a, b]
+        for j in range(na - 1):
+            for a in range(n):
+                for b in range(a, n):
+                    v = 0.0
+                    if b > m:
+                        v -= A[j, a, b - 1]
+                    if a > m:
+                        v -= A[j, b, a - 1]
+                    if j == 0 and a == b and a >= m:
+                        v += cw[a - m]
+                    acc = 0.0
+                    for i in range(j + 1):
+                        acc += A[i, a, n - 1] * A[j - i, b, n - 1]
+                    v = (v - acc / cm) / (j + 1)
+                    A[j + 1, a, b] = v
+                    A[j + 1, b, a] = v
+        for j in range(nk):
+            c = 0
+            for a in range(n):
+                for b in range(a, n):
+                    tay[e, 0, j, c] = A[j, a, b]
+                    tay[e, 1, j, c] = (j + 1) * A[j + 1, a, b]
+                    tay[e, 2, j, c] = (j + 1) * (j + 2) * A[j + 2, a, b]
+                    c += 1
+        # Taylor coefficients of B(T + δ): a start-referenced column varies in its end
+        # rows (λ^r e^{λT}), an end-referenced one in its start rows (λ^r e^{−λT})
+        for j in range(nk):
+            for a in range(n):
+                for b in range(n):
+                    Bc[j, a, b] = 0.0
+        for k in range(n):
+            kd = kind[k]
+            if kd >= _K_ONE:
+                if kd == _K_ONE:
+                    Bc[0, 0, k] = 1.0
+                    Bc[0, m, k] = 1.0
+                else:
+                    Bc[0, m, k] = T
+                    Bc[1, m, k] = 1.0
+                    Bc[0, 1, k] = 1.0
+                    Bc[0, m + 1, k] = 1.0
+                continue
+            lr = lre[k]
+            li = lim[k]
+            sgn = -1.0 if ref[k] == 1 else 1.0
+            for r in range(m):
+                fixed = (m + r) if ref[k] == 1 else r
+                moving = r if ref[k] == 1 else (m + r)
+                Bc[0, fixed, k] = F[1, r, k] if ref[k] == 1 else F[0, r, k]
+                # the moving entry is Re or Im of c = λ^r e^{λx}; d/dT multiplies c by sgn·λ
+                if ref[k] == 1:
+                    vr = F[0, r, k]
+                else:
+                    vr = F[1, r, k]
+                # recover the complex c from the cos/sin pair sharing λ
+                if kd == _K_REAL:
+                    cr = vr
+                    ci = 0.0
+                elif kd == _K_COS:
+                    cr = vr
+                    ci = F[0 if ref[k] == 1 else 1, r, k + 1]
+                else:
+                    cr = F[0 if ref[k] == 1 else 1, r, k - 1]
+                    ci = vr
+                for j in range(nk):
+                    Bc[j, moving, k] = ci if kd == _K_SIN else cr
+                    cr, ci = sgn * (cr * lr - ci * li) / (j + 1), sgn * (cr * li + ci * lr) / (j + 1)
+        for a in range(n):
+            for b in range(n):
+                tbi[e, 0, a, b] = PM[_W_BINV, a, b]
+        for j in range(1, nk):
+            for a in range(n):
+                for b in range(n):
+                    acc = 0.0
+                    for i in range(1, j + 1):
+                        for c in range(n):
+                            acc += Bc[i, a, c] * tbi[e, j - i, c, b]
+                    tmp[a, b] = acc
+            for a in range(n):
+                for b in range(n):
+                    acc = 0.0
+                    for c in range(n):
+                        acc -= tbi[e, 0, a, c] * tmp[c, b]
+                    tbi[e, j, a, b] = acc
+
+
+@njit(cache=True)
+def _phase_taylor(tay_e: np.ndarray, delta: float, n: int, PM: np.ndarray, acc: np.ndarray) -> None:
+    """``M``, ``M'``, ``M''`` at ``centre + δ`` by Horner from the expansion ``tay_e``.
+
+    ``tay_e[w, j]`` holds the upper triangle of coefficient ``j`` of matrix ``w``, packed
+    row by row (contiguous, so the loop vectorises).
+    """
+    nk = tay_e.shape[1]
+    nt = tay_e.shape[2]
+    for w in range(3):
+        # direct indexing: a view per coefficient would cost more than its arithmetic
+        for c in range(nt):
+            acc[c] = tay_e[w, nk - 1, c]
+        for j in range(nk - 2, -1, -1):
+            for c in range(nt):
+                acc[c] = acc[c] * delta + tay_e[w, j, c]
+        c = 0
+        for a in range(n):
+            for b in range(a, n):
+                PM[w, a, b] = acc[c]
+                PM[w, b, a] = acc[c]
+                c += 1
+
+
+@njit(cache=True)
+def _binv_taylor(tbi_e: np.ndarray, delta: float, n: int, out: np.ndarray) -> None:
+    """``B⁻¹`` at ``centre + δ`` by Horner."""
+    nk = tbi_e.shape[0]
+    for a in range(n):
+        for b in range(n):
+            out[a, b] = tbi_e[nk - 1, a, b]
+    for j in range(nk - 2, -1, -1):
+        for a in range(n):
+            for b in range(n):
+                out[a, b] = out[a, b] * delta + tbi_e[j, a, b]
 
 
 @njit(cache=True, inline="always")
@@ -509,9 +722,9 @@ def _small_inverse(a: np.ndarray, k: int, out: np.ndarray) -> bool:
 def _start_states(m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: bool, Z1: np.ndarray, Z2: np.ndarray) -> None:
     """End states of both phases with the junction unknowns set to 0, per axis.
 
-    ``dv[k] = (e0, v0, [a0], d̂)`` of axis k.  Two-phase: phase 1 runs from
+    ``dv[k] = (e0, v0, [a0], d̂)`` of axis k.  Two phases: phase 1 runs from
     ``(e0 − s, v0, a0)`` to ``(0, y)`` and phase 2 from ``(0, y)`` to
-    ``(−s, v_c d̂, 0)`` in ``u = e − s``.  Phase 2 alone: from ``(e0, v0, a0)`` to
+    ``(−s, v_c d̂, 0)``, in ``u = e − s``.  Phase 2 alone: from ``(e0, v0, a0)`` to
     ``(0, v_c d̂, 0)`` in ``e``.
     """
     n = 2 * m
@@ -535,21 +748,31 @@ def _start_states(m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: boo
 
 @njit(cache=True)
 def _eval_two(
-    m: int, w1: float, w2: float, T1: float, T2: float,
-    M1: np.ndarray, M1d: np.ndarray, M1dd: np.ndarray, M2: np.ndarray, M2d: np.ndarray, M2dd: np.ndarray,
-    Z1: np.ndarray, Z2: np.ndarray, pyy: np.ndarray, pyi: np.ndarray, r: np.ndarray, y: np.ndarray,
-    r1: np.ndarray, r2: np.ndarray, out: np.ndarray,
+    m: int, w1: float, w2: float, T1: float, T2: float, P1: np.ndarray, P2: np.ndarray,
+    Z1: np.ndarray, Z2: np.ndarray, work: np.ndarray, out: np.ndarray,
 ) -> bool:
-    """Cost, gradient and Hessian of the two-phase problem in ``(T1, T2)`` (phase mats done).
+    """Cost, gradient and Hessian of the two-phase problem in ``(T1, T2)``.
 
-    ``Z1``/``Z2`` hold the phase end states with zero junction unknowns on entry and
-    the optimal ones on exit.  ``out`` = (J, g1, g2, H11, H12, H22).
+    ``P1``/``P2``: the phases' matrices (4, 2m, 2m).  ``Z1``/``Z2`` hold the end states
+    with zero junction unknowns on entry and the optimal ones on exit (the junction is
+    eliminated exactly; by the envelope theorem the gradient needs no derivative of it,
+    the Hessian gets the Schur-complement correction).  ``out`` = (J, g1, g2, H11, H12,
+    H22); the energies of the phases are ``−g1`` and ``−g2``.
     """
     n = 2 * m
     ny = m - 1
+    M1 = P1[_W_M]
+    M1d = P1[_W_MD]
+    M1dd = P1[_W_MDD]
+    M2 = P2[_W_M]
+    M2d = P2[_W_MD]
+    M2dd = P2[_W_MDD]
+    # work rows: 0-1 pyy, 2-3 its inverse, 4 r, 5 y, 6 r1, 7 r2
     for i in range(ny):
         for j in range(ny):
-            pyy[i, j] = M1[m + 1 + i, m + 1 + j] + M2[1 + i, 1 + j]
+            work[i, j] = M1[m + 1 + i, m + 1 + j] + M2[1 + i, 1 + j]
+    pyy = work[0:2]
+    pyi = work[2:4]
     if not _small_inverse(pyy, ny, pyi):
         return False
     J = w1 * T1 + w2 * T2
@@ -558,6 +781,10 @@ def _eval_two(
     h11 = 0.0
     h12 = 0.0
     h22 = 0.0
+    r = work[4]
+    y = work[5]
+    r1 = work[6]
+    r2 = work[7]
     for k in range(3):
         z1 = Z1[k]
         z2 = Z2[k]
@@ -598,16 +825,16 @@ def _eval_two(
 
 
 @njit(cache=True)
-def _eval_one(m: int, w2: float, T: float, M2: np.ndarray, M2d: np.ndarray, M2dd: np.ndarray, Z2: np.ndarray, out: np.ndarray) -> bool:
-    """Cost, derivative and second derivative in ``T`` of phase 2 alone."""
+def _eval_one(m: int, w2: float, T: float, P2: np.ndarray, Z2: np.ndarray, out: np.ndarray) -> bool:
+    """Cost, derivative and second derivative in ``T`` of phase 2 alone (``out`` as above)."""
     n = 2 * m
     J = w2 * T
     g = w2
     h = 0.0
     for k in range(3):
-        J += _quad(M2, Z2[k], n)
-        g += _quad(M2d, Z2[k], n)
-        h += _quad(M2dd, Z2[k], n)
+        J += _quad(P2[_W_M], Z2[k], n)
+        g += _quad(P2[_W_MD], Z2[k], n)
+        h += _quad(P2[_W_MDD], Z2[k], n)
     out[0] = J
     out[1] = 0.0
     out[2] = g
@@ -619,37 +846,22 @@ def _eval_one(m: int, w2: float, T: float, M2: np.ndarray, M2d: np.ndarray, M2dd
 
 @njit(cache=True)
 def _tables_kernel(
-    m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray,
-    vim: np.ndarray, omega: np.ndarray, cw: np.ndarray, grid: np.ndarray, grid_in: np.ndarray,
-    r_s: float, v_c: float, tab2: np.ndarray, tab1: np.ndarray,
+    m: int, mscan1: np.ndarray, mscan2: np.ndarray, r_s: float, v_c: float, tab2: np.ndarray, tab1: np.ndarray,
 ) -> None:
-    """Quadratic forms of the fixed-time cost in the data ``(e0, v0, [a0], d̂)`` of one axis.
+    """Cold-start tables of one weight set from the phase matrices at the scan durations.
 
-    ``tab2[a, b]``: two phases of durations ``grid[a]``, ``grid[b]`` (junction unknowns
-    eliminated); ``tab1[a]``: phase 2 alone of duration ``grid_in[a]``.  Each row holds
-    the upper triangle with off-diagonal entries doubled, so the 3-axis cost is its dot
-    product with the upper triangle of the data's Gram matrix.
+    ``mscan1[a]``, ``mscan2[a]``: ``M`` of phase 1 / 2 at scan duration ``a``.
+    ``tab2[a·ng + b]``: the fixed-time cost of both phases (durations a, b; junction
+    eliminated) as a quadratic form in one axis's data ``(e0, v0, [a0], d̂)``;
+    ``tab1[a]``: the same for phase 2 alone.  Rows hold the upper triangle with
+    off-diagonal entries doubled, so the 3-axis cost is a dot product with the upper
+    triangle of the data's Gram matrix.
     """
     n = 2 * m
     nd = m + 1
     ny = m - 1
     nw = nd + ny
-    ng = grid.shape[0]
-    F0 = np.empty((_ND, n))
-    FT = np.empty((_ND, n))
-    far = np.empty((n, 2))
-    Binv = np.empty((n, n))
-    Md = np.empty((n, n))
-    Mdd = np.empty((n, n))
-    W = np.empty((n, 2 * n))
-    X = np.empty((n, n))
-    M1s = np.empty((ng, n, n))
-    M2s = np.empty((ng, n, n))
-    for a in range(ng):
-        _phase_mats(m, lre[0], lim[0], kind[0], ref[0], vre[0], vim[0], omega[0], cw[0], grid[a],
-                    F0, FT, far, Binv, M1s[a], Md, Mdd, W, X)
-        _phase_mats(m, lre[1], lim[1], kind[1], ref[1], vre[1], vim[1], omega[1], cw[1], grid[a],
-                    F0, FT, far, Binv, M2s[a], Md, Mdd, W, X)
+    ng = mscan1.shape[0]
     # maps from w = (data, junction unknowns) to the end states of each phase
     S1 = np.zeros((n, nw))
     S2 = np.zeros((n, nw))
@@ -667,7 +879,9 @@ def _tables_kernel(
     pyi = np.empty((2, 2))
     pyy = np.empty((2, 2))
     for a in range(ng):
+        M1 = mscan1[a]
         for b in range(ng):
+            M2 = mscan2[b]
             for i in range(nw):
                 for j in range(i, nw):
                     s = 0.0
@@ -675,8 +889,8 @@ def _tables_kernel(
                         t1 = 0.0
                         t2 = 0.0
                         for v in range(n):
-                            t1 += M1s[a, u, v] * S1[v, j]
-                            t2 += M2s[b, u, v] * S2[v, j]
+                            t1 += M1[u, v] * S1[v, j]
+                            t2 += M2[u, v] * S2[v, j]
                         s += S1[u, i] * t1 + S2[u, i] * t2
                     P[i, j] = s
                     P[j, i] = s
@@ -697,54 +911,35 @@ def _tables_kernel(
             c = 0
             for i in range(nd):
                 for j in range(i, nd):
-                    tab2[a, b, c] = Q[i, j] if i == j else Q[i, j] + Q[j, i]
+                    tab2[a * ng + b, c] = Q[i, j] if i == j else Q[i, j] + Q[j, i]
                     c += 1
     S3 = np.zeros((n, nd))
     for j in range(m):
         S3[j, j] = 1.0
     S3[m + 1, nd - 1] = v_c
-    for a in range(grid_in.shape[0]):
-        _phase_mats(m, lre[1], lim[1], kind[1], ref[1], vre[1], vim[1], omega[1], cw[1], grid_in[a],
-                    F0, FT, far, Binv, M2s[0], Md, Mdd, W, X)
+    for a in range(ng):
+        M2 = mscan2[a]
         c = 0
         for i in range(nd):
             for j in range(i, nd):
                 s = 0.0
                 for u in range(n):
                     for v in range(n):
-                        s += S3[u, i] * M2s[0, u, v] * S3[v, j]
+                        s += S3[u, i] * M2[u, v] * S3[v, j]
                 tab1[a, c] = s if i == j else 2.0 * s
                 c += 1
-
-
-@njit(cache=True, inline="always")
-def _exprel(wr: float, wi: float) -> tuple[float, float]:
-    """``(e^w − 1)/w`` for complex ``w`` without cancellation near 0."""
-    if wr * wr + wi * wi < 1e-6:
-        # 1 + w/2 + w²/6 + w³/24
-        w2r = wr * wr - wi * wi
-        w2i = 2.0 * wr * wi
-        w3r = w2r * wr - w2i * wi
-        w3i = w2r * wi + w2i * wr
-        return 1.0 + 0.5 * wr + w2r / 6.0 + w3r / 24.0, 0.5 * wi + w2i / 6.0 + w3i / 24.0
-    mag = math.exp(wr)
-    nr = mag * math.cos(wi) - 1.0
-    ni = mag * math.sin(wi)
-    d = wr * wr + wi * wi
-    return (nr * wr + ni * wi) / d, (ni * wr - nr * wi) / d
 
 
 @njit(cache=True)
 def _modes_of(
     m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, far: np.ndarray,
-    amp: np.ndarray, T: float, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray,
-    mfar: np.ndarray, poly: np.ndarray,
+    amp: np.ndarray, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, mfar: np.ndarray, poly: np.ndarray,
 ) -> int:
     """Fold one phase's basis amplitudes (3, 2m) into complex modes ``Re Σ A e^{λ(t−τ)}``.
 
-    Writes per mode ``λ`` (mlam, (·, 2)), its reference (mtau: 0 start, 1 end), per axis
-    complex amplitudes (mamp, (·, 3, 2)), its value at the other end (mfar) and the
-    polynomial coefficients (poly, (3, 2)).  Returns the number of modes.
+    Writes per mode ``λ`` (mlam, (·, 2)), where it is referenced (mtau: 0 start, 1 end),
+    per axis complex amplitudes (mamp, (·, 3, 2)), its exponential at the other end
+    (mfar) and the polynomial coefficients (poly, (3, 2)).  Returns the number of modes.
     """
     n = 2 * m
     nm = 0
@@ -778,22 +973,31 @@ def _modes_of(
 
 @njit(cache=True)
 def _snap_sq(nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, mfar: np.ndarray, T: float) -> float:
-    """``∫_0^T |snap|² dt`` of one phase in closed form over products of modes."""
+    """``∫_0^T |snap|² dt`` of one phase in closed form.
+
+    ``(Re a)(Re b) = ½ Re(a b + a b̄)``, and the product of two modes ``X_f X_g`` is an
+    exponential with rate ``z = λ_f + λ_g`` (or ``λ_f + λ̄_g``), so its integral is
+    ``(X_f X_g|_T − X_f X_g|_0) / z`` (a series when ``|z| T`` is tiny); every ``X`` is
+    1 at its reference end and ``mfar`` at the other.
+    """
     total = 0.0
     for f in range(nm):
         lr, li = mlam[f, 0], mlam[f, 1]
-        # λ⁴
         l2r = lr * lr - li * li
         l2i = 2.0 * lr * li
         l4r = l2r * l2r - l2i * l2i
         l4i = 2.0 * l2r * l2i
+        f0r, f0i = (mfar[f, 0], mfar[f, 1]) if mtau[f] == 1 else (1.0, 0.0)
+        fTr, fTi = (1.0, 0.0) if mtau[f] == 1 else (mfar[f, 0], mfar[f, 1])
         for g in range(f, nm):
             gr, gi = mlam[g, 0], mlam[g, 1]
             g2r = gr * gr - gi * gi
             g2i = 2.0 * gr * gi
             g4r = g2r * g2r - g2i * g2i
             g4i = 2.0 * g2r * g2i
-            # Σ_k B_f B_g and Σ_k B_f conj(B_g) with B = A λ⁴
+            g0r, g0i = (mfar[g, 0], mfar[g, 1]) if mtau[g] == 1 else (1.0, 0.0)
+            gTr, gTi = (1.0, 0.0) if mtau[g] == 1 else (mfar[g, 0], mfar[g, 1])
+            # Σ_k B_f B_g and Σ_k B_f conj(B_g), with B = A λ⁴ the snap amplitude
             pr = 0.0
             pi = 0.0
             qr = 0.0
@@ -809,25 +1013,34 @@ def _snap_sq(nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, mfar
                 qi += ai * br - ar * bi
             acc = 0.0
             for conj in range(2):
-                hi = -gi if conj == 1 else gi
+                sg = -1.0 if conj == 1 else 1.0
                 zr = lr + gr
-                zi = li + hi
-                # the integrand's values at the start (0) and end (T) of the interval
-                if zr <= 0.0:
-                    # both factors at t = 0: e^{−λ τ}
-                    fr, fi = (mfar[f, 0], mfar[f, 1]) if mtau[f] == 1 else (1.0, 0.0)
-                    hr_, hi_ = (mfar[g, 0], mfar[g, 1]) if mtau[g] == 1 else (1.0, 0.0)
-                    xr, xi = _exprel(zr * T, zi * T)
+                zi = li + sg * gi
+                # products at both ends
+                p0r = f0r * g0r - f0i * sg * g0i
+                p0i = f0r * sg * g0i + f0i * g0r
+                pTr = fTr * gTr - fTi * sg * gTi
+                pTi = fTr * sg * gTi + fTi * gTr
+                wr = zr * T
+                wi = zi * T
+                if wr * wr + wi * wi < 1e-6:
+                    # T (1 + w/2 + w²/6 + w³/24 + w⁴/120) times the start product
+                    w2r = wr * wr - wi * wi
+                    w2i = 2.0 * wr * wi
+                    w3r = w2r * wr - w2i * wi
+                    w3i = w2r * wi + w2i * wr
+                    w4r = w2r * w2r - w2i * w2i
+                    w4i = 2.0 * w2r * w2i
+                    sr = 1.0 + 0.5 * wr + w2r / 6.0 + w3r / 24.0 + w4r / 120.0
+                    si = 0.5 * wi + w2i / 6.0 + w3i / 24.0 + w4i / 120.0
+                    ir = T * (p0r * sr - p0i * si)
+                    ii = T * (p0r * si + p0i * sr)
                 else:
-                    fr, fi = (1.0, 0.0) if mtau[f] == 1 else (mfar[f, 0], mfar[f, 1])
-                    hr_, hi_ = (1.0, 0.0) if mtau[g] == 1 else (mfar[g, 0], mfar[g, 1])
-                    xr, xi = _exprel(-zr * T, -zi * T)
-                if conj == 1:
-                    hi_ = -hi_
-                br_ = fr * hr_ - fi * hi_
-                bi_ = fr * hi_ + fi * hr_
-                ir = T * (br_ * xr - bi_ * xi)
-                ii = T * (br_ * xi + bi_ * xr)
+                    dr = pTr - p0r
+                    di = pTi - p0i
+                    den = zr * zr + zi * zi
+                    ir = (dr * zr + di * zi) / den
+                    ii = (di * zr - dr * zi) / den
                 if conj == 0:
                     acc += pr * ir - pi * ii
                 else:
@@ -836,33 +1049,75 @@ def _snap_sq(nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, mfar
     return total
 
 
+@njit(cache=True, inline="always")
+def _hermite_max(f0: float, f1: float, d0: float, d1: float, h: float) -> float:
+    """Largest value on ``[0, h]`` of the cubic with values ``f0, f1`` and slopes ``d0, d1``."""
+    best = max(f0, f1)
+    c2 = (3.0 * (f1 - f0) / h - 2.0 * d0 - d1) / h
+    c3 = (d0 + d1 - 2.0 * (f1 - f0) / h) / (h * h)
+    # p'(x) = d0 + 2 c2 x + 3 c3 x²
+    a = 3.0 * c3
+    b = 2.0 * c2
+    for r in range(2):
+        if abs(a) < 1e-300:
+            if r == 1 or b == 0.0:
+                continue
+            x = -d0 / b
+        else:
+            disc = b * b - 4.0 * a * d0
+            if disc < 0.0:
+                continue
+            sq = math.sqrt(disc)
+            # the root without cancellation, and its partner from the product of roots
+            qq = -0.5 * (b + math.copysign(sq, b))
+            if qq == 0.0:
+                continue
+            x = qq / a if r == 0 else d0 / qq
+        if 0.0 < x < h:
+            v = f0 + x * (d0 + x * (c2 + x * c3))
+            if v > best:
+                best = v
+    return best
+
+
 @njit(cache=True)
 def _sample_phase(
     nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, poly: np.ndarray, T: float,
-    n_samp: int, vel_leader: np.ndarray, peaks: np.ndarray, xs: np.ndarray, vals: np.ndarray,
+    n_samp: int, vel_leader: np.ndarray, peaks: np.ndarray, xs: np.ndarray, coef: np.ndarray, vals: np.ndarray,
 ) -> None:
-    """Sample speed, acceleration, tilt and specific thrust on ``[0, T]``; update ``peaks``.
+    """Sample speed, acceleration, specific thrust and tilt on ``[0, T]``; update ``peaks``.
 
-    Samples are uniform (both ends included); each mode's exponential is carried by a
-    recurrence from the end where it is 1, and each peak is refined by the parabola
-    through the largest sample and its neighbours.
+    Samples are uniform (both ends included).  Each mode's exponential is carried by a
+    recurrence from the end where it is 1; with the jerk each quantity's slope is known,
+    and every interval where a slope changes sign from + to − is refined by the cubic
+    Hermite interpolant (error ~ (ρh)⁴).  The tilt is tracked through its cosine
+    ``(a_z + g)/|a + g ẑ|``, so no arctangent is taken per sample.
     """
     h = T / (n_samp - 1)
     for f in range(nm):
         lr, li = mlam[f, 0], mlam[f, 1]
+        # coefficients A λ^j (j = 1, 2, 3) per axis
+        pr = lr
+        pi_ = li
+        for j in range(3):
+            for k in range(3):
+                coef[f, j, k, 0] = mamp[f, k, 0] * pr - mamp[f, k, 1] * pi_
+                coef[f, j, k, 1] = mamp[f, k, 0] * pi_ + mamp[f, k, 1] * pr
+            pr, pi_ = pr * lr - pi_ * li, pr * li + pi_ * lr
         if mtau[f] == 0:
-            start = 0
+            idx = 0
             step = 1
-            sr = math.exp(lr * h) * math.cos(li * h)
-            si = math.exp(lr * h) * math.sin(li * h)
+            mag = math.exp(lr * h)
+            sr = mag * math.cos(li * h)
+            si = mag * math.sin(li * h)
         else:
-            start = n_samp - 1
+            idx = n_samp - 1
             step = -1
-            sr = math.exp(-lr * h) * math.cos(li * h)
-            si = -math.exp(-lr * h) * math.sin(li * h)
+            mag = math.exp(-lr * h)
+            sr = mag * math.cos(li * h)
+            si = -mag * math.sin(li * h)
         xr = 1.0
         xi = 0.0
-        idx = start
         for _ in range(n_samp):
             xs[f, idx, 0] = xr
             xs[f, idx, 1] = xi
@@ -875,39 +1130,51 @@ def _sample_phase(
         a0 = 0.0
         a1 = 0.0
         a2 = 0.0
+        j0 = 0.0
+        j1 = 0.0
+        j2 = 0.0
         for f in range(nm):
-            lr, li = mlam[f, 0], mlam[f, 1]
             xr = xs[f, s, 0]
             xi = xs[f, s, 1]
-            # λ e^{λx} and λ² e^{λx}
-            d1r = lr * xr - li * xi
-            d1i = lr * xi + li * xr
-            d2r = lr * d1r - li * d1i
-            d2i = lr * d1i + li * d1r
-            v0 += mamp[f, 0, 0] * d1r - mamp[f, 0, 1] * d1i
-            v1 += mamp[f, 1, 0] * d1r - mamp[f, 1, 1] * d1i
-            v2 += mamp[f, 2, 0] * d1r - mamp[f, 2, 1] * d1i
-            a0 += mamp[f, 0, 0] * d2r - mamp[f, 0, 1] * d2i
-            a1 += mamp[f, 1, 0] * d2r - mamp[f, 1, 1] * d2i
-            a2 += mamp[f, 2, 0] * d2r - mamp[f, 2, 1] * d2i
-        axy = math.sqrt(a0 * a0 + a1 * a1)
+            v0 += coef[f, 0, 0, 0] * xr - coef[f, 0, 0, 1] * xi
+            v1 += coef[f, 0, 1, 0] * xr - coef[f, 0, 1, 1] * xi
+            v2 += coef[f, 0, 2, 0] * xr - coef[f, 0, 2, 1] * xi
+            a0 += coef[f, 1, 0, 0] * xr - coef[f, 1, 0, 1] * xi
+            a1 += coef[f, 1, 1, 0] * xr - coef[f, 1, 1, 1] * xi
+            a2 += coef[f, 1, 2, 0] * xr - coef[f, 1, 2, 1] * xi
+            j0 += coef[f, 2, 0, 0] * xr - coef[f, 2, 0, 1] * xi
+            j1 += coef[f, 2, 1, 0] * xr - coef[f, 2, 1, 1] * xi
+            j2 += coef[f, 2, 2, 0] * xr - coef[f, 2, 2, 1] * xi
+        sp = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        ac = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         az = a2 + GRAVITY
-        vals[0, s] = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-        vals[1, s] = math.sqrt(axy * axy + a2 * a2)
-        vals[2, s] = math.atan2(axy, az)
-        vals[3, s] = math.sqrt(axy * axy + az * az)
+        thr = math.sqrt(a0 * a0 + a1 * a1 + az * az)
+        vals[0, s] = sp
+        vals[1, s] = ac
+        vals[2, s] = thr
+        vals[4, s] = (v0 * a0 + v1 * a1 + v2 * a2) / sp if sp > 0.0 else 0.0
+        vals[5, s] = (a0 * j0 + a1 * j1 + a2 * j2) / ac if ac > 0.0 else math.sqrt(j0 * j0 + j1 * j1 + j2 * j2)
+        dthr = (a0 * j0 + a1 * j1 + az * j2) / thr if thr > 0.0 else 0.0
+        vals[6, s] = dthr
+        # −cos(tilt), rising with the tilt, and its slope
+        if thr > 0.0:
+            vals[3, s] = -az / thr
+            vals[7, s] = -(j2 * thr - az * dthr) / (thr * thr)
+        else:
+            vals[3, s] = 1.0
+            vals[7, s] = 0.0
     for q in range(4):
-        best = 0
+        peak = vals[q, 0]
         for s in range(1, n_samp):
-            if vals[q, s] > vals[q, best]:
-                best = s
-        peak = vals[q, best]
-        if 0 < best < n_samp - 1:
-            fm = vals[q, best - 1]
-            fp = vals[q, best + 1]
-            curv = 2.0 * peak - fm - fp
-            if curv > 0.0:
-                peak += (fp - fm) * (fp - fm) / (8.0 * curv)
+            if vals[q, s] > peak:
+                peak = vals[q, s]
+        for s in range(n_samp - 1):
+            if vals[4 + q, s] > 0.0 and vals[4 + q, s + 1] < 0.0:
+                v = _hermite_max(vals[q, s], vals[q, s + 1], vals[4 + q, s], vals[4 + q, s + 1], h)
+                if v > peak:
+                    peak = v
+        if q == 3:
+            peak = math.acos(min(1.0, max(-1.0, -peak)))
         if peak > peaks[q]:
             peaks[q] = peak
 
@@ -915,6 +1182,7 @@ def _sample_phase(
 @njit(cache=True)
 def _pack_phase(row: np.ndarray, base: int, nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray,
                 poly: np.ndarray, offset: np.ndarray, t_start: float, t_end: float) -> None:
+    """Write one phase block: ``p0 = offset + constant part``, ``p1``, the modes."""
     row[base + B_NMODES] = nm
     for k in range(3):
         row[base + B_P0 + k] = offset[k] + poly[k, 0]
@@ -928,6 +1196,177 @@ def _pack_phase(row: np.ndarray, base: int, nm: int, mlam: np.ndarray, mtau: np.
 
 
 @njit(cache=True)
+def _phase_at(
+    m: int, T: float, tay: np.ndarray, cent: np.ndarray, n_cent: int, reach: float,
+    lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray, vim: np.ndarray,
+    omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: int, cw: np.ndarray,
+    PM: np.ndarray, F: np.ndarray, far: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
+    acc: np.ndarray,
+) -> int:
+    """``M``, ``M'``, ``M''`` of one phase at duration ``T`` into ``PM``.
+
+    Returns the index ``e`` of the expansion used (``δ = T − cent[e]``), −1 when no
+    expansion reaches ``T`` and the phase was solved exactly (then ``PM`` also holds
+    ``B⁻¹`` and ``F``, ``far`` are filled), −2 on failure.
+    """
+    # nearest centre by bisection
+    lo = 0
+    hi = n_cent - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cent[mid] <= T:
+            lo = mid
+        else:
+            hi = mid
+    e = lo if abs(T - cent[lo]) <= abs(T - cent[hi]) else hi
+    dlt = T - cent[e]
+    if abs(dlt) <= reach and abs(dlt) <= 0.025 * cent[e]:
+        _phase_taylor(tay[e], dlt, 2 * m, PM, acc)
+        return e
+    if _phase_mats(m, lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, T, F, far, PM, X, piv, OF):
+        return -1
+    return -2
+
+
+@njit(cache=True)
+def _newton(
+    m: int, two: bool, w1: float, w2: float, gscale: float, t_floor: float, T1: float, T2: float,
+    max_evals: int, slot_a: int, slot_b: int, tay: np.ndarray, cent: np.ndarray, n_cent: int,
+    reach: float, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray,
+    vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: np.ndarray, cw: np.ndarray,
+    PM: np.ndarray, PF: np.ndarray, PFAR: np.ndarray, SE: np.ndarray, Z1: np.ndarray, Z2: np.ndarray,
+    EV: np.ndarray, Z1s: np.ndarray, Z2s: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
+    tacc: np.ndarray, work: np.ndarray, res: np.ndarray,
+) -> int:
+    """Damped Newton on the fixed-time cost from ``(T1, T2)`` (``T2`` alone unless ``two``).
+
+    The Hessian is shifted until positive definite, each duration moves by at most a
+    factor 3 per step and steps are halved until the Armijo condition holds, so the cost
+    never rises.  Stops when both energies are below ``_GTOL·gscale``, when no descent
+    is left, or after ``max_evals`` evaluations.
+
+    Returns:
+        The slot (``slot_a`` or ``slot_b``) holding the final point, or −1 if the start
+        could not be evaluated; ``res`` = (T1, T2, evaluations used).
+    """
+    n = 2 * m
+    cur = slot_a
+    nxt = slot_a
+    T1n = T1
+    T2n = T2
+    J = math.inf
+    g1 = 0.0
+    g2 = 0.0
+    slope = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    alpha = 1.0
+    started = False
+    evals = 0
+    while evals < max_evals:
+        # evaluate the trial point (T1n, T2n) into slot nxt
+        for k in range(3):
+            for j in range(n):
+                Z1[nxt, k, j] = Z1s[k, j]
+                Z2[nxt, k, j] = Z2s[k, j]
+        okn = True
+        SE[nxt, 0] = 0
+        if two:
+            SE[nxt, 0] = _phase_at(m, T1n, tay[0], cent, n_cent, reach, lre[0], lim[0], kind[0], ref[0], vre[0],
+                                   vim[0], omr[0], omc[0], omv[0], omn[0], cw[0], PM[nxt, 0], PF[nxt, 0],
+                                   PFAR[nxt, 0], X, piv, OF, tacc)
+            okn = SE[nxt, 0] > -2
+        SE[nxt, 1] = _phase_at(m, T2n, tay[1], cent, n_cent, reach, lre[1], lim[1], kind[1], ref[1], vre[1],
+                               vim[1], omr[1], omc[1], omv[1], omn[1], cw[1], PM[nxt, 1], PF[nxt, 1],
+                               PFAR[nxt, 1], X, piv, OF, tacc)
+        okn = okn and SE[nxt, 1] > -2
+        evals += 1
+        if okn:
+            if two:
+                okn = _eval_two(m, w1, w2, T1n, T2n, PM[nxt, 0], PM[nxt, 1], Z1[nxt], Z2[nxt], work, EV[nxt])
+            else:
+                okn = _eval_one(m, w2, T2n, PM[nxt, 1], Z2[nxt], EV[nxt])
+        if not started:
+            if not okn:
+                res[0] = T1
+                res[1] = T2
+                res[2] = evals
+                return -1
+            started = True
+            cur = nxt
+        else:
+            ok_step = False
+            if okn:
+                jn = EV[nxt, 0]
+                gn = abs(EV[nxt, 1]) + abs(EV[nxt, 2])
+                ok_step = jn <= J + 1e-4 * alpha * slope or (jn <= J + 1e-12 * abs(J) and gn < abs(g1) + abs(g2))
+            if ok_step:
+                moved = abs(T1n - T1) + abs(T2n - T2)
+                T1 = T1n
+                T2 = T2n
+                cur = nxt
+                if moved <= 1e-15 * (T1 + T2):
+                    break
+            else:
+                alpha *= 0.5
+                if alpha < 1e-10:
+                    break  # no descent left: keep the current point
+                T1n = max(T1 + alpha * d1, t_floor) if two else 0.0
+                T2n = max(T2 + alpha * d2, t_floor)
+                continue
+        # a new accepted point: converged, or the next Newton direction
+        J = EV[cur, 0]
+        g1 = EV[cur, 1]
+        g2 = EV[cur, 2]
+        if abs(g1) <= _GTOL * gscale and abs(g2) <= _GTOL * gscale:
+            break
+        h11 = EV[cur, 3]
+        h12 = EV[cur, 4]
+        h22 = EV[cur, 5]
+        if two:
+            tr = abs(h11) + abs(h22)
+            mu = 0.0
+            a11 = h11
+            a22 = h22
+            det = a11 * a22 - h12 * h12
+            for _ in range(80):
+                a11 = h11 + mu
+                a22 = h22 + mu
+                det = a11 * a22 - h12 * h12
+                if a11 > 0.0 and det > 1e-14 * tr * tr:
+                    break
+                mu = max(2.0 * mu, 1e-3 * tr + 1e-300)
+            d1 = -(a22 * g1 - h12 * g2) / det
+            d2 = -(a11 * g2 - h12 * g1) / det
+        else:
+            d1 = 0.0
+            d2 = -g2 / h22 if h22 > 0.0 else -math.copysign(0.5 * T2, g2)
+        # keep each duration within a factor 3 of where it is
+        scale = 1.0
+        if two and d1 != 0.0:
+            if T1 + d1 < T1 / 3.0:
+                scale = min(scale, (T1 / 3.0 - T1) / d1)
+            if T1 + d1 > 3.0 * T1:
+                scale = min(scale, 2.0 * T1 / d1)
+        if d2 != 0.0:
+            if T2 + d2 < T2 / 3.0:
+                scale = min(scale, (T2 / 3.0 - T2) / d2)
+            if T2 + d2 > 3.0 * T2:
+                scale = min(scale, 2.0 * T2 / d2)
+        d1 *= scale
+        d2 *= scale
+        slope = g1 * d1 + g2 * d2
+        alpha = 1.0
+        T1n = max(T1 + d1, t_floor) if two else 0.0
+        T2n = max(T2 + d2, t_floor)
+        nxt = slot_b if cur == slot_a else slot_a
+    res[0] = T1
+    res[1] = T2
+    res[2] = evals
+    return cur
+
+
+@njit(cache=True)
 def _plan_kernel(
     m: int,
     follower: np.ndarray, follower_vel: np.ndarray, follower_acc: np.ndarray, f_stride: int,
@@ -935,57 +1374,61 @@ def _plan_kernel(
     w1: float, w2: float, r_s: float, v_c: float,
     approach_mode: int, approach_vec: np.ndarray, a_stride: int, offset: np.ndarray,
     phase2_only: np.ndarray, warm: np.ndarray, use_warm: bool, n_levels: int,
-    LRE: np.ndarray, LIM: np.ndarray, KIND: np.ndarray, REF: np.ndarray, VRE: np.ndarray,
-    VIM: np.ndarray, OMEGA: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
-    grid: np.ndarray, grid_in: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray,
+    LRE: np.ndarray, LIM: np.ndarray, KIND: np.ndarray, REF: np.ndarray, VRE: np.ndarray, VIM: np.ndarray,
+    OMR: np.ndarray, OMC: np.ndarray, OMV: np.ndarray, OMN: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
+    CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TBI: np.ndarray,
+    grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray,
     order2: np.ndarray, lb2: np.ndarray, order1: np.ndarray, lb1: np.ndarray,
     limits: np.ndarray, t0: float,
     summary: np.ndarray, status: np.ndarray, feas: np.ndarray, packed: np.ndarray, write_paths: bool,
 ) -> None:
     n = 2 * m
     nd = m + 1
-    ng = grid.shape[0]
-    ngi = grid_in.shape[0]
+    ng = TAB1.shape[1]
     nsym = nd * (nd + 1) // 2
     vmax, amax, tiltmax, thrmax = limits[0], limits[1], limits[2], limits[3]
-    # work arrays, [slot, phase]: the accepted point and a trial point of the line search
-    F0 = np.empty((2, 2, _ND, n))
-    FT = np.empty((2, 2, _ND, n))
-    FAR = np.empty((2, 2, n, 2))
-    BINV = np.empty((2, 2, n, n))
-    MM = np.empty((2, 2, n, n))
-    MD = np.empty((2, 2, n, n))
-    MDD = np.empty((2, 2, n, n))
-    Z1 = np.empty((2, 3, n))
-    Z2 = np.empty((2, 3, n))
+    nslot = 3  # 0 and 1 alternate in the line search, 2 keeps the best of several starts
+    PM = np.empty((nslot, 2, 4, n, n))
+    PF = np.empty((nslot, 2, 2, _ND, n))
+    PFAR = np.empty((nslot, 2, n, 2))
+    SE = np.empty((nslot, 2), dtype=np.int64)  # expansion used per slot and phase (−1: exact)
+    Z1 = np.empty((nslot, 3, n))
+    Z2 = np.empty((nslot, 3, n))
+    EV = np.empty((nslot, 6))
     Z1s = np.empty((3, n))
     Z2s = np.empty((3, n))
-    W = np.empty((n, 2 * n))
     X = np.empty((n, n))
-    pyy = np.empty((2, 2))
-    pyi = np.empty((2, 2))
-    rr = np.empty(2)
-    yy = np.empty(2)
-    r1 = np.empty(2)
-    r2 = np.empty(2)
-    ev = np.empty((2, 6))
+    OF = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    tacc = np.empty(n * (n + 1) // 2)
+    work = np.empty((8, 2))
     dv = np.empty((3, nd))
     svec = np.empty(nsym)
     e0 = np.empty(3)
     d = np.empty(3)
     s = np.empty(3)
-    zero3 = np.zeros(3)
     amp = np.zeros((2, 3, n))
+    resid = np.empty(n)
+    binv = np.empty((n, n))
+    Fend = np.empty((2, _ND, n))
+    farend = np.empty((n, 2))
     mlam = np.empty((2, n, 2))
     mtau = np.empty((2, n), dtype=np.int64)
     mamp = np.empty((2, n, 3, 2))
     mfar = np.empty((2, n, 2))
-    poly = np.empty((2, 3, 2))
+    poly = np.zeros((2, 3, 2))
     nmodes = np.zeros(2, dtype=np.int64)
     peaks = np.empty(4)
-    max_samp = 129
-    xs = np.empty((n, max_samp, 2))
-    vals = np.empty((4, max_samp))
+    xs = np.empty((n, _MAX_SAMPLES, 2))
+    coef = np.empty((n, 3, 3, 2))
+    vals = np.empty((8, _MAX_SAMPLES))
+    cells = np.empty(ng * ng)
+    stamp = np.full(ng * ng, -1, dtype=np.int64)
+    cand_idx = np.empty(_MAX_STARTS, dtype=np.int64)
+    cand_val = np.empty(_MAX_STARTS)
+    runs_T = np.empty((_MAX_STARTS, 2))
+    runs_J = np.empty(_MAX_STARTS)
+    nres = np.empty(3)
     for i in range(leaders.shape[0]):
         fi = i * f_stride
         ok_input = True
@@ -1003,22 +1446,13 @@ def _plan_kernel(
                 for k in range(3):
                     d[k] = leader_vels[i, k] / vn
             else:
-                ok_input = False
+                ok_input = False  # "behind" is undefined for a hovering leader
         else:
             ai = i * a_stride
             for k in range(3):
                 d[k] = approach_vec[ai, k]
-        if not ok_input or not math.isfinite(sep):
-            status[i] = STATUS_INVALID
-            feas[i] = FEASIBLE
-            for c in range(_NCOL):
-                summary[i, c] = 0.0
-            if write_paths:
-                clear_row(packed[i], t0)
-            continue
         inside = phase2_only[i]
         two = not inside
-        # per-axis data (e0, v0, [a0], d̂) and its Gram matrix (upper triangle)
         for k in range(3):
             dv[k, 0] = e0[k]
             dv[k, 1] = follower_vel[fi, k] - leader_vels[i, k]
@@ -1026,12 +1460,24 @@ def _plan_kernel(
                 dv[k, 2] = follower_acc[fi, k]
             dv[k, nd - 1] = d[k]
             s[k] = -r_s * d[k] if two else 0.0
+            for j in range(nd):
+                if not math.isfinite(dv[k, j]):
+                    ok_input = False
+        if not ok_input:
+            status[i] = STATUS_INVALID
+            feas[i] = FEASIBLE
+            for c in range(_NCOL):
+                summary[i, c] = 0.0
+            if write_paths:
+                clear_row(packed[i], t0)
+            continue
+        # per-axis data (e0, v0, [a0], d̂) and the upper triangle of its 3-axis Gram matrix
         c = 0
         for a in range(nd):
             for b in range(a, nd):
                 svec[c] = dv[0, a] * dv[0, b] + dv[1, a] * dv[1, b] + dv[2, a] * dv[2, b]
                 c += 1
-        # at rest on the docking point with nothing left to do
+        # phase 2 alone from rest on the docking point, docking at rest: nothing to fly
         trivial = inside
         if inside:
             for k in range(3):
@@ -1054,13 +1500,15 @@ def _plan_kernel(
                     packed[i, 3 + k] = leaders[i, k] + offset[k]
                     packed[i, 6 + k] = leader_vels[i, k]
             continue
+        _start_states(m, dv, r_s, v_c, two, Z1s, Z2s)
+        gscale = (w1 + w2) if two else w2
         solved = False
         lev_used = 0
+        cur = 0
         T1 = 0.0
         T2 = 0.0
-        cur = 0
-        iters = 0
-        flags = 0
+        evals = 0
+        flags = FEASIBLE
         for lev in range(n_levels):
             lre = LRE[lev]
             lim = LIM[lev]
@@ -1068,204 +1516,230 @@ def _plan_kernel(
             ref = REF[lev]
             vre = VRE[lev]
             vim = VIM[lev]
-            omega = OMEGA[lev]
             cw = CW[lev]
             t_floor = _FLOOR_RHO_T / RHO[lev]
-            # --- start point: warm start, else the best cell of the table ---
-            start_ok = False
+            reach = _TAYLOR_REACH / RHO[lev]
+            stamp_id = i * 8 + lev
+            # --- start points: the warm start, else the best cell of each basin ---
+            n_cand = 0
+            from_warm = False
             if use_warm and lev == 0:
                 wt_i = warm[i, 0]
                 wt_f = warm[i, 1]
-                if two and math.isfinite(wt_i) and math.isfinite(wt_f) and wt_i > t_floor and wt_f - wt_i > t_floor:
-                    T1 = wt_i
-                    T2 = wt_f - wt_i
-                    start_ok = True
-                elif inside and math.isfinite(wt_f) and wt_f > t_floor:
-                    T2 = wt_f
-                    start_ok = True
-            if not start_ok:
+                if two and math.isfinite(wt_i) and math.isfinite(wt_f) and wt_i >= t_floor and wt_f - wt_i >= t_floor:
+                    from_warm = True
+                elif inside and math.isfinite(wt_f) and wt_f >= t_floor:
+                    from_warm = True
+            if not from_warm:
                 best = math.inf
-                if two:
-                    tab = TAB2[lev]
-                    bidx = 0
-                    for q in range(order2.shape[0]):
-                        idx = order2[q]
-                        lb = lb2[idx]
-                        if lb >= best:
-                            break
-                        jv = lb
-                        for c in range(nsym):
-                            jv += tab[idx, c] * svec[c]
-                        if jv < best:
-                            best = jv
-                            bidx = idx
-                    T1 = max(grid[bidx // ng], t_floor)
-                    T2 = max(grid[bidx % ng], t_floor)
-                else:
-                    tab = TAB1[lev]
-                    bidx = 0
-                    for q in range(order1.shape[0]):
-                        idx = order1[q]
-                        lb = lb1[idx]
-                        if lb >= best:
-                            break
-                        jv = lb
-                        for c in range(nsym):
-                            jv += tab[idx, c] * svec[c]
-                        if jv < best:
-                            best = jv
-                            bidx = idx
-                    T2 = max(grid_in[bidx], t_floor)
-            # --- damped Newton on J(T1, T2) (or J(T)): the energies are −∇J ---
-            _start_states(m, dv, r_s, v_c, two, Z1s, Z2s)
-            cur = 0
-            ok = True
-            for k in range(3):
-                for j in range(n):
-                    Z1[cur, k, j] = Z1s[k, j]
-                    Z2[cur, k, j] = Z2s[k, j]
-            if two:
-                ok = _phase_mats(m, lre[0], lim[0], kind[0], ref[0], vre[0], vim[0], omega[0], cw[0], T1,
-                                 F0[cur, 0], FT[cur, 0], FAR[cur, 0], BINV[cur, 0], MM[cur, 0], MD[cur, 0], MDD[cur, 0], W, X)
-            ok = ok and _phase_mats(m, lre[1], lim[1], kind[1], ref[1], vre[1], vim[1], omega[1], cw[1], T2,
-                                    F0[cur, 1], FT[cur, 1], FAR[cur, 1], BINV[cur, 1], MM[cur, 1], MD[cur, 1], MDD[cur, 1], W, X)
-            if ok:
-                if two:
-                    ok = _eval_two(m, w1, w2, T1, T2, MM[cur, 0], MD[cur, 0], MDD[cur, 0], MM[cur, 1], MD[cur, 1],
-                                   MDD[cur, 1], Z1[cur], Z2[cur], pyy, pyi, rr, yy, r1, r2, ev[cur])
-                else:
-                    ok = _eval_one(m, w2, T2, MM[cur, 1], MD[cur, 1], MDD[cur, 1], Z2[cur], ev[cur])
-            if not ok:
-                break
-            gscale = w1 + w2 if two else w2
-            iters = 0
-            for it in range(_MAX_NEWTON):
-                J = ev[cur, 0]
-                g1 = ev[cur, 1]
-                g2 = ev[cur, 2]
-                if abs(g1) <= 1e-12 * gscale and abs(g2) <= 1e-12 * gscale:
-                    break
-                h11 = ev[cur, 3]
-                h12 = ev[cur, 4]
-                h22 = ev[cur, 5]
-                # Newton direction on a Hessian made positive definite when it is not
-                if two:
-                    tr = abs(h11) + abs(h22)
-                    mu = 0.0
-                    for _ in range(60):
-                        a11 = h11 + mu
-                        a22 = h22 + mu
-                        det = a11 * a22 - h12 * h12
-                        if a11 > 0.0 and det > 1e-14 * tr * tr:
-                            break
-                        mu = max(2.0 * mu, 1e-3 * tr + 1e-300)
-                    d1 = -(a22 * g1 - h12 * g2) / det
-                    d2 = -(a11 * g2 - h12 * g1) / det
-                else:
-                    hh = h22 if h22 > 0.0 else abs(h22) + 1e-300
-                    d1 = 0.0
-                    d2 = -g2 / hh
-                    if not (h22 > 0.0):
-                        d2 = -math.copysign(0.5 * T2, g2)
-                # keep each duration within a factor 3 of where it is, above the floor
-                scale = 1.0
-                if two:
-                    if T1 + scale * d1 < T1 / 3.0:
-                        scale = (T1 / 3.0 - T1) / d1
-                    if T1 + scale * d1 > 3.0 * T1:
-                        scale = 2.0 * T1 / d1
-                if T2 + scale * d2 < T2 / 3.0:
-                    scale = (T2 / 3.0 - T2) / d2
-                if T2 + scale * d2 > 3.0 * T2:
-                    scale = 2.0 * T2 / d2
-                d1 *= scale
-                d2 *= scale
-                slope = g1 * d1 + g2 * d2
-                alpha = 1.0
-                accepted = False
-                nxt = 1 - cur
-                for _ls in range(40):
-                    T1n = max(T1 + alpha * d1, t_floor) if two else 0.0
-                    T2n = max(T2 + alpha * d2, t_floor)
-                    for k in range(3):
-                        for j in range(n):
-                            Z1[nxt, k, j] = Z1s[k, j]
-                            Z2[nxt, k, j] = Z2s[k, j]
-                    okn = True
+                tab = TAB2[lev] if two else TAB1[lev]
+                order = order2 if two else order1
+                lbs = lb2 if two else lb1
+                for q in range(order.shape[0]):
+                    idx = order[q]
+                    lb = lbs[idx]
+                    if lb >= best * (1.0 + _START_MARGIN):
+                        break  # every later cell costs at least its time terms
+                    jv = lb
+                    row_t = tab[idx]
+                    for cc in range(nsym):
+                        jv += row_t[cc] * svec[cc]
+                    cells[idx] = jv
+                    stamp[idx] = stamp_id
+                    if jv < best:
+                        best = jv
+                # local minima of the scanned cells within the margin: one start per basin
+                for q in range(order.shape[0]):
+                    idx = order[q]
+                    if stamp[idx] != stamp_id:
+                        break
+                    jv = cells[idx]
+                    if not (jv <= best * (1.0 + _START_MARGIN)):
+                        continue
+                    is_min = True
                     if two:
-                        okn = _phase_mats(m, lre[0], lim[0], kind[0], ref[0], vre[0], vim[0], omega[0], cw[0], T1n,
-                                          F0[nxt, 0], FT[nxt, 0], FAR[nxt, 0], BINV[nxt, 0], MM[nxt, 0], MD[nxt, 0],
-                                          MDD[nxt, 0], W, X)
-                    okn = okn and _phase_mats(m, lre[1], lim[1], kind[1], ref[1], vre[1], vim[1], omega[1], cw[1], T2n,
-                                              F0[nxt, 1], FT[nxt, 1], FAR[nxt, 1], BINV[nxt, 1], MM[nxt, 1], MD[nxt, 1],
-                                              MDD[nxt, 1], W, X)
-                    if okn:
-                        if two:
-                            okn = _eval_two(m, w1, w2, T1n, T2n, MM[nxt, 0], MD[nxt, 0], MDD[nxt, 0], MM[nxt, 1],
-                                            MD[nxt, 1], MDD[nxt, 1], Z1[nxt], Z2[nxt], pyy, pyi, rr, yy, r1, r2, ev[nxt])
-                        else:
-                            okn = _eval_one(m, w2, T2n, MM[nxt, 1], MD[nxt, 1], MDD[nxt, 1], Z2[nxt], ev[nxt])
-                    if okn:
-                        jn = ev[nxt, 0]
-                        gn = abs(ev[nxt, 1]) + abs(ev[nxt, 2])
-                        if jn <= J + 1e-4 * alpha * slope or (jn <= J + 1e-12 * abs(J) and gn < abs(g1) + abs(g2)):
-                            accepted = True
-                            break
-                    alpha *= 0.5
-                if not accepted:
-                    break
-                moved = abs(T1n - T1) + abs(T2n - T2)
-                T1 = T1n
-                T2 = T2n
-                cur = nxt
-                iters += 1
-                if moved <= 1e-15 * (T1 + T2):
-                    break
+                        a = idx // ng
+                        b = idx % ng
+                        for da in range(-1, 2):
+                            for db in range(-1, 2):
+                                aa = a + da
+                                bb = b + db
+                                if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= ng or bb >= ng:
+                                    continue
+                                nb = aa * ng + bb
+                                if stamp[nb] == stamp_id and cells[nb] < jv:
+                                    is_min = False
+                    else:
+                        for da in (-1, 1):
+                            nb = idx + da
+                            if 0 <= nb < ng and stamp[nb] == stamp_id and cells[nb] < jv:
+                                is_min = False
+                    if is_min:
+                        # keep the _MAX_STARTS lowest, sorted
+                        pos = n_cand
+                        while pos > 0 and cand_val[pos - 1] > jv:
+                            pos -= 1
+                        if pos < _MAX_STARTS:
+                            last = min(n_cand, _MAX_STARTS - 1)
+                            for r in range(last, pos, -1):
+                                cand_val[r] = cand_val[r - 1]
+                                cand_idx[r] = cand_idx[r - 1]
+                            cand_val[pos] = jv
+                            cand_idx[pos] = idx
+                            n_cand = min(n_cand + 1, _MAX_STARTS)
+            # --- damped Newton on J(T1, T2) (J(T) alone), whose gradient is −(E_1, E_2) ---
+            best_J = math.inf
+            best_slot = -1
+            bT1 = 0.0
+            bT2 = 0.0
+            n_final = 0
+            if from_warm:
+                runs_T[0, 0] = warm[i, 0] if two else 0.0
+                runs_T[0, 1] = (warm[i, 1] - warm[i, 0]) if two else warm[i, 1]
+                n_final = 1
+            else:
+                for r in range(n_cand):
+                    idx = cand_idx[r]
+                    if two:
+                        runs_T[r, 0] = grid[idx // ng]
+                        runs_T[r, 1] = grid[idx % ng]
+                    else:
+                        runs_T[r, 0] = 0.0
+                        runs_T[r, 1] = grid[idx]
+                n_final = n_cand
+                if n_cand > 1:
+                    # several basins: a few Newton steps in each, then finish the best
+                    # (and any basin within 0.1 % of it)
+                    for r in range(n_cand):
+                        slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], _SCOUT_EVALS,
+                                       0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
+                                       OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
+                                       Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                        evals += int(nres[2])
+                        runs_J[r] = EV[slot, 0] if slot >= 0 else math.inf
+                        runs_T[r, 0] = nres[0]
+                        runs_T[r, 1] = nres[1]
+                    jbest = math.inf
+                    for r in range(n_cand):
+                        jbest = min(jbest, runs_J[r])
+                    n_final = 0
+                    for r in range(n_cand):
+                        if runs_J[r] <= jbest + 1e-3 * abs(jbest):
+                            # scouts that met in one basin are finished once
+                            dup = False
+                            for q in range(n_final):
+                                if (abs(runs_T[q, 0] - runs_T[r, 0]) <= 0.02 * runs_T[q, 0]
+                                        and abs(runs_T[q, 1] - runs_T[r, 1]) <= 0.02 * runs_T[q, 1]):
+                                    dup = True
+                                    if runs_J[r] < runs_J[q]:
+                                        runs_T[q, 0] = runs_T[r, 0]
+                                        runs_T[q, 1] = runs_T[r, 1]
+                                        runs_J[q] = runs_J[r]
+                            if not dup:
+                                runs_T[n_final, 0] = runs_T[r, 0]
+                                runs_T[n_final, 1] = runs_T[r, 1]
+                                runs_J[n_final] = runs_J[r]
+                                n_final += 1
+            for r in range(n_final):
+                slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], 4 * _MAX_NEWTON,
+                               0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
+                               OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
+                               Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                evals += int(nres[2])
+                if slot < 0:
+                    continue
+                if EV[slot, 0] < best_J:
+                    best_J = EV[slot, 0]
+                    bT1 = nres[0]
+                    bT2 = nres[1]
+                    if r < n_final - 1:
+                        # later runs reuse slots 0 and 1: keep this one aside
+                        for ph in range(2):
+                            SE[2, ph] = SE[slot, ph]
+                            for w in range(4):
+                                for a in range(n):
+                                    for b in range(n):
+                                        PM[2, ph, w, a, b] = PM[slot, ph, w, a, b]
+                        for k in range(3):
+                            for j in range(n):
+                                Z1[2, k, j] = Z1[slot, k, j]
+                                Z2[2, k, j] = Z2[slot, k, j]
+                        for j in range(6):
+                            EV[2, j] = EV[slot, j]
+                        best_slot = 2
+                    else:
+                        best_slot = slot
+            if best_slot < 0:
+                break  # no start could be evaluated: no solution at this rung
+            cur = best_slot
+            T1 = bT1
+            T2 = bT2
             lev_used = lev
             solved = True
-            # --- the path: amplitudes of both phases ---
+            # --- the path: amplitudes of both phases (one refinement step against the
+            # exact boundary matrix when B⁻¹ came from its expansion), folded into modes ---
             t_i = T1 if two else 0.0
             t_f = t_i + T2
             nmodes[0] = 0
-            for k in range(3):
-                poly[0, k, 0] = 0.0
-                poly[0, k, 1] = 0.0
-            if two:
-                binv = BINV[cur, 0]
+            for ph in range(2):
+                if ph == 0 and not two:
+                    continue
+                Tph = T1 if ph == 0 else T2
+                Zp = Z1[cur] if ph == 0 else Z2[cur]
+                e_used = SE[cur, ph]
+                _basis_ends(m, lre[ph], lim[ph], kind[ph], ref[ph], vre[ph], vim[ph], Tph, Fend, farend)
+                if e_used >= 0:
+                    _binv_taylor(TBI[lev, ph, e_used], Tph - CENT[lev, e_used], n, binv)
+                else:
+                    for a in range(n):
+                        for b in range(n):
+                            binv[a, b] = PM[cur, ph, _W_BINV, a, b]
                 for k in range(3):
                     for a in range(n):
                         acc = 0.0
                         for b in range(n):
-                            acc += binv[a, b] * Z1[cur, k, b]
-                        amp[0, k, a] = acc
-                nmodes[0] = _modes_of(m, lre[0], lim[0], kind[0], ref[0], FAR[cur, 0], amp[0], T1,
-                                      mlam[0], mtau[0], mamp[0], mfar[0], poly[0])
-            binv = BINV[cur, 1]
-            for k in range(3):
-                for a in range(n):
-                    acc = 0.0
+                            acc += binv[a, b] * Zp[k, b]
+                        amp[ph, k, a] = acc
+                    for r in range(m):
+                        acc0 = Zp[k, r]
+                        acc1 = Zp[k, m + r]
+                        for b in range(n):
+                            acc0 -= Fend[0, r, b] * amp[ph, k, b]
+                            acc1 -= Fend[1, r, b] * amp[ph, k, b]
+                        resid[r] = acc0
+                        resid[m + r] = acc1
+                    for a in range(n):
+                        acc = 0.0
+                        for b in range(n):
+                            acc += binv[a, b] * resid[b]
+                        amp[ph, k, a] += acc
+                for a in range(_ND):
                     for b in range(n):
-                        acc += binv[a, b] * Z2[cur, k, b]
-                    amp[1, k, a] = acc
-            nmodes[1] = _modes_of(m, lre[1], lim[1], kind[1], ref[1], FAR[cur, 1], amp[1], T2,
-                                  mlam[1], mtau[1], mamp[1], mfar[1], poly[1])
+                        PF[cur, ph, 0, a, b] = Fend[0, a, b]
+                        PF[cur, ph, 1, a, b] = Fend[1, a, b]
+                nmodes[ph] = _modes_of(m, lre[ph], lim[ph], kind[ph], ref[ph], farend, amp[ph],
+                                       mlam[ph], mtau[ph], mamp[ph], mfar[ph], poly[ph])
+            if not two:
+                for k in range(3):
+                    poly[0, k, 0] = 0.0
+                    poly[0, k, 1] = 0.0
             # --- feasibility, sampled along both phases ---
             for q in range(4):
                 peaks[q] = 0.0
             rho = RHO[lev]
             if two:
-                ns = min(max(int(2.0 * rho * T1) + 9, 9), max_samp)
-                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, vals)
-            ns = min(max(int(2.0 * rho * T2) + 9, 9), max_samp)
-            _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, vals)
+                ns = min(max(int(1.5 * rho * T1) + 6, 6), _MAX_SAMPLES)
+                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef, vals)
+            ns = min(max(int(1.5 * rho * T2) + 6, 6), _MAX_SAMPLES)
+            _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, coef, vals)
             flags = FEASIBLE
             if peaks[0] > vmax:
                 flags |= INFEASIBLE_SPEED
             if peaks[1] > amax:
                 flags |= INFEASIBLE_ACCEL
-            if peaks[2] > tiltmax:
+            if peaks[3] > tiltmax:
                 flags |= INFEASIBLE_TILT
-            if peaks[3] > thrmax:
+            if peaks[2] > thrmax:
                 flags |= INFEASIBLE_THRUST
             if flags == FEASIBLE:
                 break
@@ -1280,28 +1754,30 @@ def _plan_kernel(
         snap_sq = _snap_sq(nmodes[1], mlam[1], mtau[1], mamp[1], mfar[1], T2)
         if two:
             snap_sq += _snap_sq(nmodes[0], mlam[0], mtau[0], mamp[0], mfar[0], T1)
-        # jerk jump at the switch (order 2; order 3 keeps jerk continuous)
+        # jerk jump at the switch (order 2; order 3 keeps the jerk continuous)
         jerk_jump = 0.0
         if two and m == 2:
-            # third derivative at the end of phase 1 and at the start of phase 2
             jj = 0.0
             for k in range(3):
                 j1 = 0.0
                 j2 = 0.0
                 for a in range(n):
-                    j1 += FT[cur, 0, 3, a] * amp[0, k, a]
-                    j2 += F0[cur, 1, 3, a] * amp[1, k, a]
+                    j1 += PF[cur, 0, 1, 3, a] * amp[0, k, a]
+                    j2 += PF[cur, 1, 0, 3, a] * amp[1, k, a]
                 jj += (j2 - j1) * (j2 - j1)
             jerk_jump = math.sqrt(jj)
-        J = ev[cur, 0]
-        row_ok = math.isfinite(J) and math.isfinite(snap_sq) and math.isfinite(peaks[0]) and math.isfinite(peaks[1])
-        for f in range(nmodes[0]):
+        J = EV[cur, 0]
+        row_ok = math.isfinite(J) and math.isfinite(snap_sq)
+        for q in range(4):
+            if not math.isfinite(peaks[q]):
+                row_ok = False
+        for ph in range(2):
+            for f in range(nmodes[ph]):
+                for k in range(3):
+                    if not (math.isfinite(mamp[ph, f, k, 0]) and math.isfinite(mamp[ph, f, k, 1])):
+                        row_ok = False
             for k in range(3):
-                if not (math.isfinite(mamp[0, f, k, 0]) and math.isfinite(mamp[0, f, k, 1])):
-                    row_ok = False
-        for f in range(nmodes[1]):
-            for k in range(3):
-                if not (math.isfinite(mamp[1, f, k, 0]) and math.isfinite(mamp[1, f, k, 1])):
+                if not (math.isfinite(poly[ph, k, 0]) and math.isfinite(poly[ph, k, 1])):
                     row_ok = False
         if not row_ok:
             status[i] = STATUS_INVALID
@@ -1319,17 +1795,17 @@ def _plan_kernel(
         summary[i, _C_SNAP2] = math.sqrt(max(snap_sq, 0.0))
         summary[i, _C_VMAX] = peaks[0]
         summary[i, _C_AMAX] = peaks[1]
-        summary[i, _C_TILT] = peaks[2]
-        summary[i, _C_THRUST] = peaks[3]
+        summary[i, _C_TILT] = peaks[3]
+        summary[i, _C_THRUST] = peaks[2]
         summary[i, _C_JUMP0] = 0.0
         summary[i, _C_SEP] = sep
         summary[i, _C_FACTOR] = 2.0 ** lev_used
-        summary[i, _C_E1] = -ev[cur, 1] if two else 0.0
-        summary[i, _C_E2] = -ev[cur, 2]
+        summary[i, _C_E1] = -EV[cur, 1] if two else 0.0
+        summary[i, _C_E2] = -EV[cur, 2]
         summary[i, _C_JUMPI] = 0.0
         summary[i, _C_JERKI] = jerk_jump
         summary[i, _C_V0REL] = math.sqrt(dv[0, 1] ** 2 + dv[1, 1] ** 2 + dv[2, 1] ** 2)
-        summary[i, _C_ITERS] = iters
+        summary[i, _C_ITERS] = evals
         if write_paths:
             row = packed[i]
             clear_row(row, t0)
@@ -1351,7 +1827,8 @@ def _plan_kernel(
 
 @dataclass(frozen=True)
 class _Levels:
-    """Modes and cold-start tables of every rung of the weight ladder, stacked for numba."""
+    """Modes, Taylor expansions and cold-start tables of every rung of the weight ladder,
+    stacked for numba (leading axis: the rung)."""
 
     modes: tuple[SmoothModes, ...]
     lre: np.ndarray
@@ -1360,36 +1837,80 @@ class _Levels:
     ref: np.ndarray
     vre: np.ndarray
     vim: np.ndarray
-    omega: np.ndarray
+    omr: np.ndarray
+    omc: np.ndarray
+    omv: np.ndarray
+    omn: np.ndarray
     cw: np.ndarray
     rho: np.ndarray
+    cent: np.ndarray
+    ncent: np.ndarray
+    tay: np.ndarray
+    tbi: np.ndarray
     tab2: np.ndarray
     tab1: np.ndarray
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=16)
 def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, n_levels: int) -> _Levels:
-    """The ladder's modes and tables (cached: they depend on the weights only)."""
+    """The ladder's modes, expansions and tables (cached: they depend on the weights only)."""
     modes = []
     for lev in range(n_levels):
         f = 2.0**lev
         modes.append(smooth_modes(order, c2 * f if order == 2 else c2, c3 * f if order == 3 else c3, q))
     stack = lambda name: np.ascontiguousarray(np.stack([getattr(md, name) for md in modes]))
     lre, lim, kind, ref = stack("lam_re"), stack("lam_im"), stack("kind"), stack("ref")
-    vre, vim, omega, cw = stack("vre"), stack("vim"), stack("omega"), stack("weights")
+    vre, vim, cw = stack("vre"), stack("vim"), stack("weights")
+    n = 2 * order
+    omr = np.zeros((n_levels, 2, n * n), dtype=np.int64)
+    omc = np.zeros((n_levels, 2, n * n), dtype=np.int64)
+    omv = np.zeros((n_levels, 2, n * n))
+    omn = np.zeros((n_levels, 2), dtype=np.int64)
+    for lev, md in enumerate(modes):
+        for ph in range(2):
+            r, c = np.nonzero(md.omega[ph])
+            omn[lev, ph] = r.size
+            omr[lev, ph, : r.size] = r
+            omc[lev, ph, : r.size] = c
+            omv[lev, ph, : r.size] = md.omega[ph][r, c]
     rho = np.array([md.rho for md in modes])
+    centres = [_taylor_centres(r) for r in rho]
+    nc = max(c.shape[0] for c in centres)
+    cent = np.full((n_levels, nc), np.inf)
+    ncent = np.array([c.shape[0] for c in centres], dtype=np.int64)
+    tay = np.zeros((n_levels, 2, nc, 3, _TAYLOR_TERMS, n * (n + 1) // 2))
+    tbi = np.zeros((n_levels, 2, nc, _TAYLOR_TERMS, n, n))
+    for lev in range(n_levels):
+        k = ncent[lev]
+        cent[lev, :k] = centres[lev]
+        for ph in range(2):
+            _expand_kernel(order, lre[lev, ph], lim[lev, ph], kind[lev, ph], ref[lev, ph], vre[lev, ph],
+                           vim[lev, ph], omr[lev, ph], omc[lev, ph], omv[lev, ph], int(omn[lev, ph]), cw[lev, ph],
+                           centres[lev], tay[lev, ph, :k], tbi[lev, ph, :k])
     nd = order + 1
     nsym = nd * (nd + 1) // 2
-    ng, ngi = _GRID_T.shape[0], _GRID_T_INSIDE.shape[0]
-    tab2 = np.empty((n_levels, ng, ng, nsym))
-    tab1 = np.empty((n_levels, ngi, nsym))
+    ng = _GRID_T.shape[0]
+    tab2 = np.empty((n_levels, ng * ng, nsym))
+    tab1 = np.empty((n_levels, ng, nsym))
+    mscan = np.empty((2, ng, n, n))
+    F = np.empty((2, _ND, n))
+    far = np.empty((n, 2))
+    PM = np.empty((4, n, n))
+    X = np.empty((n, n))
+    OF = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
     for lev in range(n_levels):
-        _tables_kernel(order, lre[lev], lim[lev], kind[lev], ref[lev], vre[lev], vim[lev], omega[lev], cw[lev],
-                       _GRID_T, _GRID_T_INSIDE, r_s, v_c, tab2[lev], tab1[lev])
-    tab2 = tab2.reshape(n_levels, ng * ng, nsym)
-    for a in (lre, lim, kind, ref, vre, vim, omega, cw, rho, tab2, tab1):
+        for ph in range(2):
+            for a, T in enumerate(_GRID_T):
+                _phase_mats(order, lre[lev, ph], lim[lev, ph], kind[lev, ph], ref[lev, ph], vre[lev, ph],
+                            vim[lev, ph], omr[lev, ph], omc[lev, ph], omv[lev, ph], int(omn[lev, ph]), cw[lev, ph],
+                            float(T), F, far, PM, X, piv, OF)
+                mscan[ph, a] = PM[_W_M]
+        _tables_kernel(order, mscan[0], mscan[1], r_s, v_c, tab2[lev], tab1[lev])
+    arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tbi, tab2, tab1)
+    for a in arrays:
         a.setflags(write=False)
-    return _Levels(tuple(modes), lre, lim, kind, ref, vre, vim, omega, cw, rho, tab2, tab1)
+    return _Levels(tuple(modes), *arrays)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1625,10 +2146,10 @@ def plan_smooth(
             raise ParameterError("warm_start", f"array of shape {warm.shape}", f"shape ({n}, 2) (NaN rows: none)")
     n_levels = LADDER_STEPS + 1 if weight_auto else 1
     lv_ = _levels(order, c2, c3 if order == 3 else 0.0, q, r_s, v_c, n_levels)
-    ng = _GRID_T.shape[0]
-    lb2 = (w1 * _GRID_T[:, None] + w2 * _GRID_T[None, :]).reshape(-1)
+    scan_t = _GRID_T
+    lb2 = (w1 * scan_t[:, None] + w2 * scan_t[None, :]).reshape(-1)
     order2 = np.argsort(lb2, kind="stable")
-    lb1 = w2 * _GRID_T_INSIDE
+    lb1 = w2 * scan_t
     order1 = np.argsort(lb1, kind="stable")
     summary = np.empty((n, _NCOL))
     status = np.empty(n, dtype=np.int8)
@@ -1636,10 +2157,9 @@ def plan_smooth(
     packed = np.empty((n, PATH_SIZE)) if paths else np.empty((0, PATH_SIZE))
     _plan_kernel(
         order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
-        warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omega,
-        lv_.cw, lv_.rho, _GRID_T, _GRID_T_INSIDE, lv_.tab2, lv_.tab1, order2, lb2, order1, lb1, lim, t0,
-        summary, status, feas, packed, paths,
+        warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
+        lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tbi, _GRID_T,
+        lv_.tab2, lv_.tab1, order2, lb2, order1, lb1, lim, t0, summary, status, feas, packed, paths,
     )
-    del ng
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
