@@ -120,9 +120,14 @@ NUDGE_START = 1e-8
 """First relative nudge of the top weight when modes nearly coincide (doubled as needed)."""
 NUDGE_MAX = 1e-5
 
-_GRID_T = np.geomspace(0.03, 100.0, 31)
-"""Phase durations of the cold-start tables, s (both phases, and phase 2 alone)."""
+_GRID_T = np.geomspace(0.03, 100.0, 121)
+"""Phase durations of the cold-start tables, s (ratio 1.07; both phases, and phase 2
+alone).  The coarse scan uses every `_COARSE_STEP`-th duration (ratio 1.31)."""
 _GRID_T.setflags(write=False)
+_COARSE_STEP = 4
+"""Coarse spacing in ``T2`` (fine steps); ``T1`` uses `_COARSE_STEP_1` (ratio 1.145),
+finer because a phase 1 that is about to end has a narrow basin."""
+_COARSE_STEP_1 = 2
 _TAYLOR_TERMS = 12
 """Terms of each Taylor expansion of a phase's matrices."""
 _TAYLOR_REACH = 0.1
@@ -133,9 +138,10 @@ _TAYLOR_T_MIN = 0.02
 _TAYLOR_T_MAX = 60.0
 _TAYLOR_MAX_CENTRES = 1200
 
-_FLOOR_RHO_T = 0.02
-"""Shortest phase: ``ρ T ≥ 0.02`` (ρ the fastest mode); below it the modes are too
-collinear for the fixed-time solve to keep ~1e-8 accuracy."""
+_FLOOR_RHO_T = 0.05
+"""Shortest phase: ``ρ T ≥ 0.05`` (ρ the fastest mode); below it the modes are so
+collinear over the phase (condition ~ (ρT)^{1−2m}) that the amplitudes lose more than
+~1e-10 of the path's accuracy."""
 
 _MAX_NEWTON = 60
 _STATUS_DONE = 3  # internal: nothing to do (the follower is at rest on the docking point)
@@ -332,9 +338,17 @@ def _taylor_centres(rho: float) -> np.ndarray:
 _W_M, _W_MD, _W_MDD, _W_BINV = 0, 1, 2, 3
 _MAX_SAMPLES = 129
 _START_MARGIN = 0.05
-"""Grid basins whose best cell is within 5 % of the best cell's cost are polished too
-(the cell spacing alone can misorder two basins by a few per cent)."""
-_MAX_STARTS = 3
+"""Coarse local minima within 5 % of the best coarse cell are refined on the fine grid
+(the coarse spacing alone can misorder two basins by a few per cent)."""
+_WIN_MARGIN = 0.01
+"""Every coarse cell within 1 % of the best is refined too: along flat valleys two basins
+within 0.2 % of each other can share one coarse minimum."""
+_MAX_WINDOWS = 4
+_FINE_MARGIN = 0.01
+"""Fine local minima within 1 % of the best fine cell start a Newton run each."""
+_MAX_STARTS = 4
+_ARRIVE_MAX = 2.0
+"""The arrival start is tried when the follower would reach the safety point within 2 s."""
 _SCOUT_EVALS = 3
 """Evaluations spent in each basin before the best is finished."""
 _GTOL = 1e-11
@@ -394,6 +408,115 @@ def _basis_ends(
             for j in range(_ND):
                 Fr[j, k] = vre[j, k]
                 Ff[j, k] = vre[j, k] * er - vim[j, k] * ei
+
+
+@njit(cache=True, inline="always")
+def _exprel(wr: float, wi: float) -> tuple[float, float]:
+    """``(e^w − 1)/w`` for complex ``w``, without cancellation near 0."""
+    if wr * wr + wi * wi < 1e-6:
+        # 1 + w/2 + w²/6 + w³/24 + w⁴/120
+        w2r = wr * wr - wi * wi
+        w2i = 2.0 * wr * wi
+        w3r = w2r * wr - w2i * wi
+        w3i = w2r * wi + w2i * wr
+        w4r = w2r * w2r - w2i * w2i
+        w4i = 2.0 * w2r * w2i
+        return (1.0 + 0.5 * wr + w2r / 6.0 + w3r / 24.0 + w4r / 120.0,
+                0.5 * wi + w2i / 6.0 + w3i / 24.0 + w4i / 120.0)
+    mag = math.exp(wr)
+    if wi == 0.0:
+        return (mag - 1.0) / wr, 0.0
+    nr = mag * math.cos(wi) - 1.0
+    ni = mag * math.sin(wi)
+    d = wr * wr + wi * wi
+    return (nr * wr + ni * wi) / d, (ni * wr - nr * wi) / d
+
+
+@njit(cache=True, inline="always")
+def _pvals(cw: np.ndarray, m: int, zr: float, zi: float) -> tuple[float, float]:
+    """``P(z) = Σ_{j=0..m} c_j z^j`` for complex ``z``."""
+    pr = cw[m]
+    pi = 0.0
+    for j in range(m - 1, -1, -1):
+        pr, pi = pr * zr - pi * zi + cw[j], pr * zi + pi * zr
+    return pr, pi
+
+
+@njit(cache=True)
+def _cost_gram(
+    m: int, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, far: np.ndarray,
+    cw: np.ndarray, T: float, K: np.ndarray,
+) -> None:
+    """``K[a, b] = ∫_0^T Σ_j c_j φ_a^{(j)} φ_b^{(j)} dt`` over one phase's basis, exactly."""
+    n = 2 * m
+    for a in range(n):
+        ka = kind[a]
+        for b in range(a, n):
+            kb = kind[b]
+            v = 0.0
+            if ka == _K_ONE or kb == _K_ONE:
+                v = 0.0  # a constant has no derivative, and phase 2 has c_0 = 0
+            elif ka == _K_LIN and kb == _K_LIN:
+                v = cw[1] * T
+            elif ka == _K_LIN or kb == _K_LIN:
+                # c_1 ∫ φ' dt for the other function φ = Re(c X): c_1 Re(c λ ∫X)
+                o = b if ka == _K_LIN else a
+                lr = lre[o]
+                li = lim[o]
+                # ∫ X over [0, T], from the end where X is 1
+                if ref[o] == 1:
+                    xr, xi = _exprel(-lr * T, -li * T)
+                else:
+                    xr, xi = _exprel(lr * T, li * T)
+                ir = T * xr
+                ii = T * xi
+                wr = lr * ir - li * ii
+                wi = lr * ii + li * ir
+                # Re(λ∫X) for a real part, Re(−i λ∫X) = Im(λ∫X) for an imaginary part
+                v = cw[1] * (wi if kind[o] == _K_SIN else wr)
+            else:
+                lar = lre[a]
+                lai = lim[a]
+                lbr = lre[b]
+                lbi = lim[b]
+                # X at t = 0 and at t = T for both functions
+                if ref[a] == 1:
+                    a0r, a0i, aTr, aTi = far[a, 0], far[a, 1], 1.0, 0.0
+                else:
+                    a0r, a0i, aTr, aTi = 1.0, 0.0, far[a, 0], far[a, 1]
+                if ref[b] == 1:
+                    b0r, b0i, bTr, bTi = far[b, 0], far[b, 1], 1.0, 0.0
+                else:
+                    b0r, b0i, bTr, bTi = 1.0, 0.0, far[b, 0], far[b, 1]
+                # φ = Re(c X) with c = 1, or −i for an imaginary part; Re A Re B = ½ Re(AB + AB̄)
+                car, cai = (0.0, -1.0) if ka == _K_SIN else (1.0, 0.0)
+                cbr, cbi = (0.0, -1.0) if kb == _K_SIN else (1.0, 0.0)
+                for conj in range(2):
+                    sg = -1.0 if conj == 1 else 1.0
+                    zr = lar + lbr
+                    zi = lai + sg * lbi
+                    if zr <= 0.0:
+                        pr = a0r * b0r - a0i * sg * b0i
+                        pi = a0r * sg * b0i + a0i * b0r
+                        er, ei = _exprel(zr * T, zi * T)
+                    else:
+                        pr = aTr * bTr - aTi * sg * bTi
+                        pi = aTr * sg * bTi + aTi * bTr
+                        er, ei = _exprel(-zr * T, -zi * T)
+                    ir = T * (pr * er - pi * ei)
+                    ii = T * (pr * ei + pi * er)
+                    # P(λ_a λ_b), or P(λ_a λ̄_b)
+                    mr = lar * lbr - lai * sg * lbi
+                    mi = lar * sg * lbi + lai * lbr
+                    qr, qi = _pvals(cw, m, mr, mi)
+                    # c_a c_b, or c_a c̄_b
+                    ccr = car * cbr - cai * sg * cbi
+                    cci = car * sg * cbi + cai * cbr
+                    tr = ccr * qr - cci * qi
+                    ti = ccr * qi + cci * qr
+                    v += 0.5 * (tr * ir - ti * ii)
+            K[a, b] = v
+            K[b, a] = v
 
 
 @njit(cache=True)
@@ -462,28 +585,15 @@ def _phase_mats(
             for k in range(r + 1, n):
                 s -= X[r, k] * Binv[k, col]
             Binv[r, col] = s / X[r, r]
-    # K = FTᵀ Ω FT − F0ᵀ Ω F0 (the cost of an extremal as boundary terms), Ω sparse
+    # K[a, b] = ∫_0^T Σ_j c_j φ_a^{(j)} φ_b^{(j)} dt, the cost of amplitudes ``x`` being
+    # ``xᵀ K x``.  Integrated exactly over products of modes: with φ^{(j)} = Re(c λ^j X),
+    # X = e^{λ(t−τ)}, the sum over j is P(λ_a λ_b) with P(μ) = Σ_j c_j μ^j, and ∫ X_a X_b is
+    # an exponential integral taken from the end where both are small (no cancellation,
+    # unlike the boundary form of the cost, which loses ~1/(ρT)^(2m) for short phases)
+    _cost_gram(m, lre, lim, kind, ref, far, cw, T, OF)
     M = PM[_W_M]
     Md = PM[_W_MD]
     Mdd = PM[_W_MDD]
-    for a in range(n):
-        for b in range(n):
-            Md[a, b] = 0.0  # Ω FT, then Ω F0 in Mdd (both as scratch)
-            Mdd[a, b] = 0.0
-    for e in range(omn):
-        r = omr[e]
-        c = omc[e]
-        v = omv[e]
-        for b in range(n):
-            Md[r, b] += v * FT[c, b]
-            Mdd[r, b] += v * F0[c, b]
-    for a in range(n):
-        for b in range(a, n):
-            s = 0.0
-            for r in range(n):
-                s += FT[r, a] * Md[r, b] - F0[r, a] * Mdd[r, b]
-            OF[a, b] = s
-            OF[b, a] = s
     # M = B⁻ᵀ K B⁻¹
     for a in range(n):
         for b in range(n):
@@ -757,7 +867,7 @@ def _eval_two(
     with zero junction unknowns on entry and the optimal ones on exit (the junction is
     eliminated exactly; by the envelope theorem the gradient needs no derivative of it,
     the Hessian gets the Schur-complement correction).  ``out`` = (J, g1, g2, H11, H12,
-    H22); the energies of the phases are ``−g1`` and ``−g2``.
+    H22, rounding noise of J); the energies of the phases are ``−g1`` and ``−g2``.
     """
     n = 2 * m
     ny = m - 1
@@ -781,6 +891,14 @@ def _eval_two(
     h11 = 0.0
     h12 = 0.0
     h22 = 0.0
+    # rounding noise of J: short phases have huge M and a small cost (cancellation)
+    big1 = 0.0
+    big2 = 0.0
+    for a in range(n):
+        for b in range(n):
+            big1 = max(big1, abs(M1[a, b]))
+            big2 = max(big2, abs(M2[a, b]))
+    noise = 0.0
     r = work[4]
     y = work[5]
     r1 = work[6]
@@ -815,12 +933,19 @@ def _eval_two(
         h11 += _quad(M1dd, z1, n) - 2.0 * c11
         h12 -= 2.0 * c12
         h22 += _quad(M2dd, z2, n) - 2.0 * c22
+        l1 = 0.0
+        l2 = 0.0
+        for a in range(n):
+            l1 += abs(z1[a])
+            l2 += abs(z2[a])
+        noise += l1 * l1 * big1 + l2 * l2 * big2
     out[0] = J
     out[1] = g1
     out[2] = g2
     out[3] = h11
     out[4] = h12
     out[5] = h22
+    out[6] = 1e-15 * noise
     return math.isfinite(J) and math.isfinite(g1) and math.isfinite(g2) and math.isfinite(h11) and math.isfinite(h22)
 
 
@@ -831,10 +956,20 @@ def _eval_one(m: int, w2: float, T: float, P2: np.ndarray, Z2: np.ndarray, out: 
     J = w2 * T
     g = w2
     h = 0.0
+    big = 0.0
+    for a in range(n):
+        for b in range(n):
+            big = max(big, abs(P2[_W_M, a, b]))
+    noise = 0.0
     for k in range(3):
         J += _quad(P2[_W_M], Z2[k], n)
         g += _quad(P2[_W_MD], Z2[k], n)
         h += _quad(P2[_W_MDD], Z2[k], n)
+        l2 = 0.0
+        for a in range(n):
+            l2 += abs(Z2[k, a])
+        noise += l2 * l2 * big
+    out[6] = 1e-15 * noise
     out[0] = J
     out[1] = 0.0
     out[2] = g
@@ -847,6 +982,7 @@ def _eval_one(m: int, w2: float, T: float, P2: np.ndarray, Z2: np.ndarray, out: 
 @njit(cache=True)
 def _tables_kernel(
     m: int, mscan1: np.ndarray, mscan2: np.ndarray, r_s: float, v_c: float, tab2: np.ndarray, tab1: np.ndarray,
+    p2tab: np.ndarray,
 ) -> None:
     """Cold-start tables of one weight set from the phase matrices at the scan durations.
 
@@ -855,7 +991,8 @@ def _tables_kernel(
     eliminated) as a quadratic form in one axis's data ``(e0, v0, [a0], d̂)``;
     ``tab1[a]``: the same for phase 2 alone.  Rows hold the upper triangle with
     off-diagonal entries doubled, so the 3-axis cost is a dot product with the upper
-    triangle of the data's Gram matrix.
+    triangle of the data's Gram matrix.  ``p2tab[b]``: phase 2's cost matrix in the
+    coordinates ``w = (data, junction)`` (upper triangle), for the arrival profile.
     """
     n = 2 * m
     nd = m + 1
@@ -913,6 +1050,16 @@ def _tables_kernel(
                 for j in range(i, nd):
                     tab2[a * ng + b, c] = Q[i, j] if i == j else Q[i, j] + Q[j, i]
                     c += 1
+    for b in range(ng):
+        c = 0
+        for i in range(nw):
+            for j in range(i, nw):
+                s = 0.0
+                for u in range(n):
+                    for v in range(n):
+                        s += S2[u, i] * mscan2[b, u, v] * S2[v, j]
+                p2tab[b, c] = s
+                c += 1
     S3 = np.zeros((n, nd))
     for j in range(m):
         S3[j, j] = 1.0
@@ -1228,6 +1375,260 @@ def _phase_at(
     return -2
 
 
+@njit(cache=True, inline="always")
+def _dot(row: np.ndarray, v: np.ndarray, k: int) -> float:
+    s = 0.0
+    for c in range(k):
+        s += row[c] * v[c]
+    return s
+
+
+@njit(cache=True, inline="always")
+def _keep_lowest(val: float, t1: float, t2: float, n_have: int, cand_T: np.ndarray, cand_J: np.ndarray) -> int:
+    """Insert (val, t1, t2) into the sorted candidate list (at most its length kept)."""
+    cap = cand_J.shape[0]
+    pos = n_have
+    while pos > 0 and cand_J[pos - 1] > val:
+        pos -= 1
+    if pos >= cap:
+        return n_have
+    last = min(n_have, cap - 1)
+    for r in range(last, pos, -1):
+        cand_J[r] = cand_J[r - 1]
+        cand_T[r, 0] = cand_T[r - 1, 0]
+        cand_T[r, 1] = cand_T[r - 1, 1]
+    cand_J[pos] = val
+    cand_T[pos, 0] = t1
+    cand_T[pos, 1] = t2
+    return min(n_have + 1, cap)
+
+
+@njit(cache=True)
+def _cold_starts(
+    two: bool, svec: np.ndarray, nsym: int, tab2: np.ndarray, tab1: np.ndarray, grid: np.ndarray,
+    w1: float, w2: float, order_c: np.ndarray, cells: np.ndarray, stamp: np.ndarray, stamp_id: int,
+    win: np.ndarray, win_J: np.ndarray, cand_T: np.ndarray, cand_J: np.ndarray, t_arrive: float,
+    m1_arrive: np.ndarray, p2tab: np.ndarray, m: int, r_s: float, work_p: np.ndarray,
+) -> int:
+    """Start points of the free-time search from the tabled fixed-time cost.
+
+    Phase 2 alone: every tabled duration, local minima within `_FINE_MARGIN` of the best.
+    Two phases: the coarse grid in order of its lower bound ``w1 T1 + w2 T2`` (a cell
+    that cannot beat the best is never evaluated), then the fine grid around the coarse
+    cells within `_WIN_MARGIN` of the best and the coarse local minima within
+    `_START_MARGIN`, and the fine local minima within `_FINE_MARGIN` of the best fine
+    cell.  ``t_arrive`` (> 0 when the follower's motion reaches the safety point within
+    `_ARRIVE_MAX`) adds one start at that ``T1`` with the best tabled ``T2``: a phase 1
+    that is about to end has a basin narrower than any grid.  Returns the number of
+    starts written to ``cand_T`` (sorted by tabled cost).
+    """
+    nf = grid.shape[0]
+    n_cand = 0
+    if not two:
+        best = math.inf
+        for a in range(nf):
+            jv = w2 * grid[a] + _dot(tab1[a], svec, nsym)
+            cells[a] = jv
+            if jv < best:
+                best = jv
+        for a in range(nf):
+            jv = cells[a]
+            if jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or cells[a - 1] >= jv) and (a == nf - 1 or cells[a + 1] >= jv):
+                n_cand = _keep_lowest(jv, 0.0, grid[a], n_cand, cand_T, cand_J)
+        return n_cand
+    c1 = _COARSE_STEP_1
+    c2 = _COARSE_STEP
+    nc2 = (nf - 1) // c2 + 1
+    best = math.inf
+    n_seen = 0
+    for q in range(order_c.shape[0]):
+        idx = order_c[q]
+        a = (idx // nc2) * c1
+        b = (idx % nc2) * c2
+        lb = w1 * grid[a] + w2 * grid[b]
+        if lb >= best + _START_MARGIN * abs(best):
+            break  # every later cell costs at least its time terms
+        f = a * nf + b
+        jv = lb + _dot(tab2[f], svec, nsym)
+        cells[f] = jv
+        stamp[f] = stamp_id
+        n_seen += 1
+        if jv < best:
+            best = jv
+    # refinement windows: coarse cells close to the best, and coarse local minima
+    n_win = 0
+    for q in range(n_seen):
+        idx = order_c[q]
+        a = (idx // nc2) * c1
+        b = (idx % nc2) * c2
+        jv = cells[a * nf + b]
+        if jv > best + _START_MARGIN * abs(best):
+            continue
+        take = jv <= best + _WIN_MARGIN * abs(best)
+        if not take:
+            take = True
+            for da in range(-c1, c1 + 1, c1):
+                for db in range(-c2, c2 + 1, c2):
+                    aa = a + da
+                    bb = b + db
+                    if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
+                        continue
+                    nb = aa * nf + bb
+                    if stamp[nb] == stamp_id and cells[nb] < jv:
+                        take = False
+        if take:
+            n_win = _keep_lowest(jv, float(a), float(b), n_win, win, win_J)
+    # fine scan of the windows (±1 coarse cell)
+    best_f = math.inf
+    for r in range(n_win):
+        a0 = int(win[r, 0])
+        b0 = int(win[r, 1])
+        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
+            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
+                f = a * nf + b
+                if stamp[f] != stamp_id:
+                    cells[f] = w1 * grid[a] + w2 * grid[b] + _dot(tab2[f], svec, nsym)
+                    stamp[f] = stamp_id
+                if cells[f] < best_f:
+                    best_f = cells[f]
+    # fine local minima (among evaluated fine cells) close to the best
+    for r in range(n_win):
+        a0 = int(win[r, 0])
+        b0 = int(win[r, 1])
+        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
+            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
+                f = a * nf + b
+                jv = cells[f]
+                if jv > best_f + _FINE_MARGIN * abs(best_f):
+                    continue
+                is_min = True
+                for da in range(-1, 2):
+                    for db in range(-1, 2):
+                        aa = a + da
+                        bb = b + db
+                        if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
+                            continue
+                        nb = aa * nf + bb
+                        # strict on one side so a plateau yields one minimum
+                        if stamp[nb] == stamp_id and (cells[nb] < jv or (cells[nb] == jv and nb < f)):
+                            is_min = False
+                if is_min:
+                    dup = False
+                    for q in range(n_cand):
+                        if cand_T[q, 0] == grid[a] and cand_T[q, 1] == grid[b]:
+                            dup = True
+                    if not dup:
+                        n_cand = _keep_lowest(jv, grid[a], grid[b], n_cand, cand_T, cand_J)
+    if t_arrive > 0.0:
+        # the cost along T2 at T1 = t_arrive exactly (the table's rows are too far apart:
+        # the cost is steep in T1 when phase 1 is about to end), on the coarse T2 grid;
+        # its two lowest local minima start at T1 = t_arrive
+        n = 2 * m
+        nd = m + 1
+        ny = m - 1
+        nw = nd + ny
+        # phase 1's matrix in w = (e0, v0, [a0], d̂, junction): ζ1 = (e0 + r_s d̂, v0, [a0], 0, y)
+        P1 = work_p[0]
+        for i in range(nw):
+            for j in range(nw):
+                P1[i, j] = 0.0
+        for u in range(n):
+            for v in range(n):
+                mv = m1_arrive[u, v]
+                if u == m or v == m:
+                    continue
+                # ζ index → list of (w index, factor)
+                for su in range(2):
+                    if su == 1 and u != 0:
+                        break
+                    iu = (nd - 1 if su == 1 else 0) if u == 0 else (u if u < m else nd + u - m - 1)
+                    fu = r_s if su == 1 else 1.0
+                    for sv in range(2):
+                        if sv == 1 and v != 0:
+                            break
+                        iv = (nd - 1 if sv == 1 else 0) if v == 0 else (v if v < m else nd + v - m - 1)
+                        fv = r_s if sv == 1 else 1.0
+                        P1[iu, iv] += fu * fv * mv
+        P = work_p[1]
+        j_a0 = math.inf
+        j_a1 = math.inf
+        b_a0 = 0
+        b_a1 = 0
+        nb = (nf - 1) // _COARSE_STEP + 1
+        jvals = work_p[2, 0]
+        for q in range(nb):
+            b = q * _COARSE_STEP
+            c = 0
+            for i in range(nw):
+                for j in range(i, nw):
+                    P[i, j] = P1[i, j] + p2tab[b, c]
+                    P[j, i] = P[i, j]
+                    c += 1
+            det = 1.0
+            iyy0 = 0.0
+            iyy1 = 0.0
+            iyy01 = 0.0
+            ok = True
+            if ny == 1:
+                if not (P[nd, nd] > 0.0):
+                    ok = False
+                else:
+                    iyy0 = 1.0 / P[nd, nd]
+            else:
+                det = P[nd, nd] * P[nd + 1, nd + 1] - P[nd, nd + 1] * P[nd + 1, nd]
+                if not (P[nd, nd] > 0.0 and det > 0.0):
+                    ok = False
+                else:
+                    iyy0 = P[nd + 1, nd + 1] / det
+                    iyy1 = P[nd, nd] / det
+                    iyy01 = -P[nd, nd + 1] / det
+            jv = math.inf
+            if ok:
+                jv = w1 * t_arrive + w2 * grid[b]
+                c = 0
+                for i in range(nd):
+                    for j in range(i, nd):
+                        qv = P[i, j]
+                        if ny == 1:
+                            qv -= P[i, nd] * iyy0 * P[nd, j]
+                        else:
+                            qv -= (P[i, nd] * (iyy0 * P[nd, j] + iyy01 * P[nd + 1, j])
+                                   + P[i, nd + 1] * (iyy01 * P[nd, j] + iyy1 * P[nd + 1, j]))
+                        jv += (qv if i == j else 2.0 * qv) * svec[c]
+                        c += 1
+            jvals[q] = jv
+        for q in range(nb):
+            jv = jvals[q]
+            left = jvals[q - 1] if q > 0 else math.inf
+            right = jvals[q + 1] if q + 1 < nb else math.inf
+            if jv <= left and jv <= right and math.isfinite(jv):
+                if jv < j_a0:
+                    j_a1 = j_a0
+                    b_a1 = b_a0
+                    j_a0 = jv
+                    b_a0 = q * _COARSE_STEP
+                elif jv < j_a1:
+                    j_a1 = jv
+                    b_a1 = q * _COARSE_STEP
+        n_arr = 0
+        for r in range(2):
+            jb = j_a0 if r == 0 else j_a1
+            bb = b_a0 if r == 0 else b_a1
+            if not math.isfinite(jb):
+                continue
+            # arrival starts go last in the list and are never dropped
+            if n_cand < cand_J.shape[0]:
+                pos = n_cand
+                n_cand += 1
+            else:
+                pos = cand_J.shape[0] - 1 - n_arr
+            cand_T[pos, 0] = t_arrive
+            cand_T[pos, 1] = grid[bb]
+            cand_J[pos] = jb
+            n_arr += 1
+    return n_cand
+
+
 @njit(cache=True)
 def _newton(
     m: int, two: bool, w1: float, w2: float, gscale: float, t_floor: float, T1: float, T2: float,
@@ -1299,7 +1700,8 @@ def _newton(
             if okn:
                 jn = EV[nxt, 0]
                 gn = abs(EV[nxt, 1]) + abs(EV[nxt, 2])
-                ok_step = jn <= J + 1e-4 * alpha * slope or (jn <= J + 1e-12 * abs(J) and gn < abs(g1) + abs(g2))
+                tol = max(1e-12 * abs(J), EV[cur, 6] + EV[nxt, 6])
+                ok_step = jn <= J + 1e-4 * alpha * slope or (jn <= J + tol and gn < abs(g1) + abs(g2))
             if ok_step:
                 moved = abs(T1n - T1) + abs(T2n - T2)
                 T1 = T1n
@@ -1324,23 +1726,37 @@ def _newton(
         h12 = EV[cur, 4]
         h22 = EV[cur, 5]
         if two:
-            tr = abs(h11) + abs(h22)
-            mu = 0.0
-            a11 = h11
-            a22 = h22
-            det = a11 * a22 - h12 * h12
-            for _ in range(80):
-                a11 = h11 + mu
-                a22 = h22 + mu
-                det = a11 * a22 - h12 * h12
-                if a11 > 0.0 and det > 1e-14 * tr * tr:
-                    break
-                mu = max(2.0 * mu, 1e-3 * tr + 1e-300)
-            d1 = -(a22 * g1 - h12 * g2) / det
-            d2 = -(a11 * g2 - h12 * g1) / det
+            # saddle-free Newton: the Hessian's eigenvalues by magnitude, so a direction
+            # of negative curvature still moves downhill, each at its own scale (the two
+            # curvatures can differ by 1e8 when phase 1 is about to end)
+            half_tr = 0.5 * (h11 + h22)
+            dd = math.sqrt(0.25 * (h11 - h22) * (h11 - h22) + h12 * h12)
+            l1 = half_tr + dd
+            l2 = half_tr - dd
+            if dd > 0.0:
+                # eigenvector of l1: (h12, l1 − h11) or (l1 − h22, h12), the better conditioned
+                if abs(h11 - l2) >= abs(h22 - l2):
+                    q1 = h11 - l2
+                    q2 = h12
+                else:
+                    q1 = h12
+                    q2 = h22 - l2
+                qn = math.sqrt(q1 * q1 + q2 * q2)
+                q1 /= qn
+                q2 /= qn
+            else:
+                q1 = 1.0
+                q2 = 0.0
+            floor = 1e-10 * max(abs(l1), abs(l2)) + 1e-300
+            a1 = max(abs(l1), floor)
+            a2 = max(abs(l2), floor)
+            p1 = q1 * g1 + q2 * g2  # gradient along (q1, q2) and along (−q2, q1)
+            p2 = -q2 * g1 + q1 * g2
+            d1 = -(q1 * p1 / a1 - q2 * p2 / a2)
+            d2 = -(q2 * p1 / a1 + q1 * p2 / a2)
         else:
             d1 = 0.0
-            d2 = -g2 / h22 if h22 > 0.0 else -math.copysign(0.5 * T2, g2)
+            d2 = -g2 / max(abs(h22), 1e-300)
         # keep each duration within a factor 3 of where it is
         scale = 1.0
         if two and d1 != 0.0:
@@ -1377,9 +1793,8 @@ def _plan_kernel(
     LRE: np.ndarray, LIM: np.ndarray, KIND: np.ndarray, REF: np.ndarray, VRE: np.ndarray, VIM: np.ndarray,
     OMR: np.ndarray, OMC: np.ndarray, OMV: np.ndarray, OMN: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
     CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TBI: np.ndarray,
-    grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray,
-    order2: np.ndarray, lb2: np.ndarray, order1: np.ndarray, lb1: np.ndarray,
-    limits: np.ndarray, t0: float,
+    grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray, P2TAB: np.ndarray,
+    order_c: np.ndarray, limits: np.ndarray, t0: float,
     summary: np.ndarray, status: np.ndarray, feas: np.ndarray, packed: np.ndarray, write_paths: bool,
 ) -> None:
     n = 2 * m
@@ -1394,7 +1809,7 @@ def _plan_kernel(
     SE = np.empty((nslot, 2), dtype=np.int64)  # expansion used per slot and phase (−1: exact)
     Z1 = np.empty((nslot, 3, n))
     Z2 = np.empty((nslot, 3, n))
-    EV = np.empty((nslot, 6))
+    EV = np.empty((nslot, 7))
     Z1s = np.empty((3, n))
     Z2s = np.empty((3, n))
     X = np.empty((n, n))
@@ -1424,8 +1839,11 @@ def _plan_kernel(
     vals = np.empty((8, _MAX_SAMPLES))
     cells = np.empty(ng * ng)
     stamp = np.full(ng * ng, -1, dtype=np.int64)
-    cand_idx = np.empty(_MAX_STARTS, dtype=np.int64)
-    cand_val = np.empty(_MAX_STARTS)
+    win = np.empty((_MAX_WINDOWS, 2))
+    win_J = np.empty(_MAX_WINDOWS)
+    cand_T = np.empty((_MAX_STARTS, 2))
+    cand_J = np.empty(_MAX_STARTS)
+    work_p = np.empty((3, max(2 * m, 64), max(2 * m, 64)))
     runs_T = np.empty((_MAX_STARTS, 2))
     runs_J = np.empty(_MAX_STARTS)
     nres = np.empty(3)
@@ -1502,6 +1920,29 @@ def _plan_kernel(
             continue
         _start_states(m, dv, r_s, v_c, two, Z1s, Z2s)
         gscale = (w1 + w2) if two else w2
+        # when the follower is heading for the safety point: when would it get there?
+        t_arrive = 0.0
+        if two:
+            un = math.sqrt(Z1s[0, 0] ** 2 + Z1s[1, 0] ** 2 + Z1s[2, 0] ** 2)
+            if un > 0.0:
+                vel = (Z1s[0, 0] * Z1s[0, 1] + Z1s[1, 0] * Z1s[1, 1] + Z1s[2, 0] * Z1s[2, 1]) / un
+                acc2 = 0.0
+                if m == 3:
+                    acc2 = 0.5 * (Z1s[0, 0] * Z1s[0, 2] + Z1s[1, 0] * Z1s[1, 2] + Z1s[2, 0] * Z1s[2, 2]) / un
+                # smallest positive root of un + vel T + acc2 T² = 0
+                if abs(acc2) > 1e-12 * (abs(vel) + 1e-300):
+                    disc = vel * vel - 4.0 * acc2 * un
+                    if disc >= 0.0:
+                        sq = math.sqrt(disc)
+                        r_a = (-vel - sq) / (2.0 * acc2)
+                        r_b = (-vel + sq) / (2.0 * acc2)
+                        lo_r = min(r_a, r_b)
+                        hi_r = max(r_a, r_b)
+                        t_arrive = lo_r if lo_r > 0.0 else (hi_r if hi_r > 0.0 else 0.0)
+                elif vel < 0.0:
+                    t_arrive = -un / vel
+            if not (t_arrive <= _ARRIVE_MAX) or t_arrive < _FLOOR_RHO_T / RHO[0]:
+                t_arrive = 0.0
         solved = False
         lev_used = 0
         cur = 0
@@ -1520,7 +1961,7 @@ def _plan_kernel(
             t_floor = _FLOOR_RHO_T / RHO[lev]
             reach = _TAYLOR_REACH / RHO[lev]
             stamp_id = i * 8 + lev
-            # --- start points: the warm start, else the best cell of each basin ---
+            # --- start points: the warm start, else the tabled cost's best cells ---
             n_cand = 0
             from_warm = False
             if use_warm and lev == 0:
@@ -1531,62 +1972,15 @@ def _plan_kernel(
                 elif inside and math.isfinite(wt_f) and wt_f >= t_floor:
                     from_warm = True
             if not from_warm:
-                best = math.inf
-                tab = TAB2[lev] if two else TAB1[lev]
-                order = order2 if two else order1
-                lbs = lb2 if two else lb1
-                for q in range(order.shape[0]):
-                    idx = order[q]
-                    lb = lbs[idx]
-                    if lb >= best * (1.0 + _START_MARGIN):
-                        break  # every later cell costs at least its time terms
-                    jv = lb
-                    row_t = tab[idx]
-                    for cc in range(nsym):
-                        jv += row_t[cc] * svec[cc]
-                    cells[idx] = jv
-                    stamp[idx] = stamp_id
-                    if jv < best:
-                        best = jv
-                # local minima of the scanned cells within the margin: one start per basin
-                for q in range(order.shape[0]):
-                    idx = order[q]
-                    if stamp[idx] != stamp_id:
-                        break
-                    jv = cells[idx]
-                    if not (jv <= best * (1.0 + _START_MARGIN)):
-                        continue
-                    is_min = True
-                    if two:
-                        a = idx // ng
-                        b = idx % ng
-                        for da in range(-1, 2):
-                            for db in range(-1, 2):
-                                aa = a + da
-                                bb = b + db
-                                if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= ng or bb >= ng:
-                                    continue
-                                nb = aa * ng + bb
-                                if stamp[nb] == stamp_id and cells[nb] < jv:
-                                    is_min = False
-                    else:
-                        for da in (-1, 1):
-                            nb = idx + da
-                            if 0 <= nb < ng and stamp[nb] == stamp_id and cells[nb] < jv:
-                                is_min = False
-                    if is_min:
-                        # keep the _MAX_STARTS lowest, sorted
-                        pos = n_cand
-                        while pos > 0 and cand_val[pos - 1] > jv:
-                            pos -= 1
-                        if pos < _MAX_STARTS:
-                            last = min(n_cand, _MAX_STARTS - 1)
-                            for r in range(last, pos, -1):
-                                cand_val[r] = cand_val[r - 1]
-                                cand_idx[r] = cand_idx[r - 1]
-                            cand_val[pos] = jv
-                            cand_idx[pos] = idx
-                            n_cand = min(n_cand + 1, _MAX_STARTS)
+                t_arr = t_arrive if lev == 0 else 0.0
+                if t_arr > 0.0:
+                    if _phase_at(m, t_arr, TAY[lev, 0], CENT[lev], NCENT[lev], reach, lre[0], lim[0], kind[0], ref[0],
+                                 vre[0], vim[0], OMR[lev, 0], OMC[lev, 0], OMV[lev, 0], OMN[lev, 0], cw[0], PM[2, 0],
+                                 PF[2, 0], PFAR[2, 0], X, piv, OF, tacc) < -1:
+                        t_arr = 0.0
+                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, order_c, cells, stamp,
+                                      stamp_id, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M], P2TAB[lev], m, r_s,
+                                      work_p)
             # --- damped Newton on J(T1, T2) (J(T) alone), whose gradient is −(E_1, E_2) ---
             best_J = math.inf
             best_slot = -1
@@ -1599,13 +1993,8 @@ def _plan_kernel(
                 n_final = 1
             else:
                 for r in range(n_cand):
-                    idx = cand_idx[r]
-                    if two:
-                        runs_T[r, 0] = grid[idx // ng]
-                        runs_T[r, 1] = grid[idx % ng]
-                    else:
-                        runs_T[r, 0] = 0.0
-                        runs_T[r, 1] = grid[idx]
+                    runs_T[r, 0] = max(cand_T[r, 0], t_floor) if two else 0.0
+                    runs_T[r, 1] = max(cand_T[r, 1], t_floor)
                 n_final = n_cand
                 if n_cand > 1:
                     # several basins: a few Newton steps in each, then finish the best
@@ -1664,7 +2053,7 @@ def _plan_kernel(
                             for j in range(n):
                                 Z1[2, k, j] = Z1[slot, k, j]
                                 Z2[2, k, j] = Z2[slot, k, j]
-                        for j in range(6):
+                        for j in range(7):
                             EV[2, j] = EV[slot, j]
                         best_slot = 2
                     else:
@@ -1849,6 +2238,7 @@ class _Levels:
     tbi: np.ndarray
     tab2: np.ndarray
     tab1: np.ndarray
+    p2tab: np.ndarray
 
 
 @lru_cache(maxsize=16)
@@ -1892,6 +2282,8 @@ def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, 
     ng = _GRID_T.shape[0]
     tab2 = np.empty((n_levels, ng * ng, nsym))
     tab1 = np.empty((n_levels, ng, nsym))
+    nw = 2 * order
+    p2tab = np.empty((n_levels, ng, nw * (nw + 1) // 2))
     mscan = np.empty((2, ng, n, n))
     F = np.empty((2, _ND, n))
     far = np.empty((n, 2))
@@ -1906,8 +2298,8 @@ def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, 
                             vim[lev, ph], omr[lev, ph], omc[lev, ph], omv[lev, ph], int(omn[lev, ph]), cw[lev, ph],
                             float(T), F, far, PM, X, piv, OF)
                 mscan[ph, a] = PM[_W_M]
-        _tables_kernel(order, mscan[0], mscan[1], r_s, v_c, tab2[lev], tab1[lev])
-    arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tbi, tab2, tab1)
+        _tables_kernel(order, mscan[0], mscan[1], r_s, v_c, tab2[lev], tab1[lev], p2tab[lev])
+    arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tbi, tab2, tab1, p2tab)
     for a in arrays:
         a.setflags(write=False)
     return _Levels(tuple(modes), *arrays)
@@ -2146,11 +2538,8 @@ def plan_smooth(
             raise ParameterError("warm_start", f"array of shape {warm.shape}", f"shape ({n}, 2) (NaN rows: none)")
     n_levels = LADDER_STEPS + 1 if weight_auto else 1
     lv_ = _levels(order, c2, c3 if order == 3 else 0.0, q, r_s, v_c, n_levels)
-    scan_t = _GRID_T
-    lb2 = (w1 * scan_t[:, None] + w2 * scan_t[None, :]).reshape(-1)
-    order2 = np.argsort(lb2, kind="stable")
-    lb1 = w2 * scan_t
-    order1 = np.argsort(lb1, kind="stable")
+    order_c = np.argsort((w1 * _GRID_T[::_COARSE_STEP_1, None] + w2 * _GRID_T[None, ::_COARSE_STEP]).reshape(-1),
+                         kind="stable")
     summary = np.empty((n, _NCOL))
     status = np.empty(n, dtype=np.int8)
     feas = np.empty(n, dtype=np.int8)
@@ -2159,7 +2548,7 @@ def plan_smooth(
         order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
         warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
         lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tbi, _GRID_T,
-        lv_.tab2, lv_.tab1, order2, lb2, order1, lb1, lim, t0, summary, status, feas, packed, paths,
+        lv_.tab2, lv_.tab1, lv_.p2tab, order_c, lim, t0, summary, status, feas, packed, paths,
     )
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
