@@ -45,6 +45,53 @@ def bench_planner(quick: bool) -> dict:
     return {"planner_hyp_per_s": out}
 
 
+def _smooth_warm_batch(order: int, n: int, rng: np.random.Generator) -> tuple[tuple, dict]:
+    """A re-plan from the plan in force: one plan to a leader 20 m away, its reference
+    state at τ = 0.7 s, and n hypotheses of the leader perturbed by ~0.3 m (and 0.05 m/s),
+    all warm-started from the plan's remaining times."""
+    from workbench.planning import plan_smooth
+
+    kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0)
+    leader = np.array([[-15.0, 12.0, 3.0]])
+    vel = np.array([[4.0, 0.5, 0.0]])
+    d = leader[0] / np.linalg.norm(leader[0])  # the approach direction held for the mission
+    first = plan_smooth((0.0, 0.0, 0.0), leader, vel, approach=d, **kw)
+    tau = 0.7
+    x, v, a = (first.evaluate([tau], order=k)[0, 0] for k in range(3))
+    leaders = leader + vel * tau + rng.normal(0.0, 0.3 / np.sqrt(3.0), (n, 3))
+    vels = vel + rng.normal(0.0, 0.05 / np.sqrt(3.0), (n, 3))
+    warm = np.tile([first.t_i[0] - tau, first.t_f[0] - tau], (n, 1))
+    return (x, leaders, vels), dict(kw, approach=d, follower_velocity=v, follower_accel=a, warm_start=warm, t0=tau)
+
+
+def bench_smooth(quick: bool) -> dict:
+    """Smooth planner throughput on one core, orders 2 and 3, at 10³ and 10⁵ hypotheses.
+
+    Cold: the global search over the free times, hypotheses as in the order-1 section
+    (uniform within ±40 m, ±6 m/s, follower hovering at the origin).  Warm: a re-plan from
+    the plan in force (`_smooth_warm_batch`).  Everything the selector needs is computed
+    (times, cost, snap, sampled feasibility, packed paths).
+    """
+    from workbench.planning import plan_smooth
+
+    rng = np.random.default_rng(0)
+    out: dict[str, dict[str, dict[str, float]]] = {"cold": {}, "warm": {}}
+    for order in (2, 3):
+        kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0)
+        cold: dict[str, float] = {}
+        warm: dict[str, float] = {}
+        for n in (10**3, 10**5):
+            repeats = 1 if quick else (10 if n <= 10**3 else 2)
+            leaders = rng.uniform(-40.0, 40.0, size=(n, 3))
+            vels = rng.uniform(-6.0, 6.0, size=(n, 3))
+            cold[str(n)] = n / _best_time(lambda: plan_smooth((0.0, 0.0, 0.0), leaders, vels, **kw), repeats)
+            args, wkw = _smooth_warm_batch(order, n, rng)
+            warm[str(n)] = n / _best_time(lambda: plan_smooth(*args, **wkw), repeats)
+        out["cold"][str(order)] = cold
+        out["warm"][str(order)] = warm
+    return {"smooth_hyp_per_s": out}
+
+
 def bench_mission(quick: bool) -> dict:
     """One 20 s mission (defaults: 500 Hz physics, 50 Hz control, 1 Hz re-plan, 50
     hypotheses, 2000 particles) and batched Monte Carlo throughput on all cores."""
@@ -310,6 +357,7 @@ def bench_sweep(quick: bool) -> dict:
 
 SECTIONS: dict[str, Section] = {
     "planner": bench_planner,
+    "smooth": bench_smooth,
     "mission": bench_mission,
     "ui": bench_ui,
     "sweep": bench_sweep,
@@ -317,6 +365,10 @@ SECTIONS: dict[str, Section] = {
 
 TARGETS = {
     "planner_hyp_per_s": ("≥ 1e7 hypotheses/s at N = 1e6 (one core)", lambda v: v["1000000"] >= 1e7),
+    "smooth_hyp_per_s": (
+        "order 3 at N = 1e5 (one core): cold ≥ 5e4/s, warm ≥ 3e5/s",
+        lambda v: v["cold"]["3"]["100000"] >= 5e4 and v["warm"]["3"]["100000"] >= 3e5,
+    ),
     "mission_ms": ("≤ 20 ms", lambda v: v <= 20.0),
     "missions_per_s": ("≥ 500 missions/s (2 cores)", lambda v: v >= 500.0),
     "ui_flush_ms": ("≤ 30 ms median", lambda v: v is not None and v <= 30.0),
@@ -326,6 +378,9 @@ TARGETS = {
 
 
 def _fmt_figure(value: object) -> str:
+    if isinstance(value, dict):  # nested figures, e.g. {"2": {"1000": …}}
+        return "  ".join(f"{k}: {{{_fmt_figure(v)}}}" if isinstance(v, dict) else f"{k}: {_fmt_figure(v)}"
+                         for k, v in value.items())
     return f"{value:,.4g}" if isinstance(value, (int, float)) else str(value)
 
 

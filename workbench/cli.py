@@ -54,6 +54,16 @@ def _positive(text: str) -> float:
     return v
 
 
+def _nonneg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
 def _approach(text: str) -> str | np.ndarray:
     if text in ("los", "behind"):
         return text
@@ -76,9 +86,12 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
     from workbench.planning import plan_interception
     from workbench.planning.paper_literal import functional_value, paper_literal_plan, paper_literal_relative
 
+    if getattr(args, "order", 1) != 1:
+        return smooth_plan_report(args)
     plan = plan_interception(
         args.follower, args.leader[None, :], args.leader_velocity[None, :],
         w1=args.w1, w2=args.w2, r_s=args.rs, q=args.q, approach=args.approach,
+        follower_velocity=getattr(args, "follower_velocity", (0.0, 0.0, 0.0)),
     )
     p = plan.packed
     assert p is not None
@@ -119,7 +132,78 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
     return report
 
 
+def smooth_plan_report(args: argparse.Namespace) -> dict[str, Any]:
+    """Solve one smooth (order 2 or 3) docking path for `workbench plan --order 2|3`.
+
+    ``cost`` is the full functional (time terms, every derivative weight and, in phase 1,
+    the position term); ``approach los`` is the line of sight from the follower to the
+    docking point at the plan's start.
+    """
+    from workbench.planning import plan_smooth
+
+    plan = plan_smooth(
+        args.follower, args.leader[None, :], args.leader_velocity[None, :],
+        w1=args.w1, w2=args.w2, r_s=args.rs, q=args.q, order=args.order, c2=args.c2, c3=args.c3,
+        contact_speed=args.contact_speed, approach=args.approach, follower_velocity=args.follower_velocity,
+        follower_accel=args.follower_accel,
+    )
+    if not plan.valid[0]:
+        return {"status": plan.status_name(0), "order": int(args.order)}
+    t_i, t_f = float(plan.t_i[0]), float(plan.t_f[0])
+    at = plan.evaluate([t_i, t_f])[0]
+    vel_f = plan.evaluate([t_f], order=1)[0, 0] - args.leader_velocity
+    return {
+        "status": plan.status_name(0),
+        "order": int(args.order),
+        "c2": float(args.c2),
+        "c3": float(args.c3) if args.order == 3 else 0.0,
+        "contact_speed": float(args.contact_speed),
+        "t_i": t_i,
+        "t_f": t_f,
+        "cost": float(plan.cost[0]),
+        "snap_l2": float(plan.snap_l2[0]),
+        "peak_speed": float(plan.peak_speed[0]),
+        "peak_accel": float(plan.peak_accel[0]),
+        "peak_tilt_deg": math.degrees(float(plan.peak_tilt[0])),
+        "peak_thrust_accel": float(plan.peak_thrust_accel[0]),
+        "feasible": bool(plan.feasible[0]),
+        "infeasible": plan.infeasibility_names(0),
+        "energy": [float(e) for e in plan.energy[0]],
+        "start_speed_jump": float(plan.start_speed_jump[0]),
+        "corner_jerk_jump": float(plan.corner_jerk_jump[0]),
+        "separation": float(plan.separation[0]),
+        "switch_point": at[0].tolist(),
+        "dock_point": at[1].tolist(),
+        "contact_velocity": vel_f.tolist(),
+    }
+
+
+def _print_smooth_plan(report: dict[str, Any]) -> None:
+    if "t_f" not in report:
+        print(f"status  {report['status']} (no path)")
+        return
+    rows = [
+        ("status", report["status"], ""),
+        ("order", str(report["order"]), f"(c2 = {report['c2']:g}, c3 = {report['c3']:g})"),
+        ("t_i (phase switch)", f"{report['t_i']:.4f}", "s"),
+        ("t_f (docking)", f"{report['t_f']:.4f}", "s"),
+        ("cost J*", f"{report['cost']:.4f}", ""),
+        ("snap L2", f"{report['snap_l2']:.4f}", "m/s^3.5"),
+        ("peak speed", f"{report['peak_speed']:.3f}", "m/s"),
+        ("peak accel", f"{report['peak_accel']:.3f}", "m/s²"),
+        ("peak tilt", f"{report['peak_tilt_deg']:.2f}", "deg"),
+        ("feasible", "yes" if report["feasible"] else "no: " + ", ".join(report["infeasible"]), ""),
+        ("contact speed", f"{report['contact_speed']:.3f}", "m/s"),
+    ]
+    width = max(len(r[0]) for r in rows)
+    for name, value, unit in rows:
+        print(f"{name:<{width}}  {value} {unit}".rstrip())
+
+
 def _print_plan(report: dict[str, Any]) -> None:
+    if report.get("order", 1) != 1:
+        _print_smooth_plan(report)
+        return
     rows = [
         ("status", report["status"], ""),
         ("t_i (phase switch)", f"{report['t_i']:.4f}", "s"),
@@ -299,7 +383,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--w2", type=_positive, default=1.8, help="phase-2 time weight (> 0)")
     p.add_argument("--rs", type=_positive, default=1.5, help="safety radius R_s, m (> 0)")
     p.add_argument("--q", type=_positive, default=1.0, help="phase-1 position weight (> 0)")
-    p.add_argument("--approach", type=_approach, default="los", help="los | behind | X,Y,Z")
+    p.add_argument("--approach", type=_approach, default="los",
+                   help="los (follower to docking point at the plan's start) | behind | X,Y,Z")
+    p.add_argument("--order", type=int, choices=(1, 2, 3), default=1,
+                   help="1: the corrected paper path; 2, 3: the smooth path with acceleration / jerk weights")
+    p.add_argument("--c2", type=_nonneg, default=0.0, help="acceleration weight, s² (> 0 for order 2, ≥ 0 for 3)")
+    p.add_argument("--c3", type=_nonneg, default=1.0, help="jerk weight, s⁴ (> 0, order 3)")
+    p.add_argument("--contact-speed", type=_nonneg, default=0.0, help="closing speed at docking, m/s (≥ 0)")
+    p.add_argument("--follower-velocity", type=_vec3, default=np.zeros(3), metavar="VX,VY,VZ",
+                   help="follower velocity now, m/s")
+    p.add_argument("--follower-accel", type=_vec3, default=np.zeros(3), metavar="AX,AY,AZ",
+                   help="follower acceleration now, m/s² (order 3)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_plan)
 

@@ -1,4 +1,5 @@
-"""Interception path planning: the corrected closed form and the paper-literal mode."""
+"""Interception path planning: the corrected closed form (order 1), the smooth planner
+(orders 2 and 3) and the paper-literal mode."""
 
 from workbench.planning.interception import (
     FEASIBLE,
@@ -17,6 +18,7 @@ from workbench.planning.interception import (
     validate_weights,
 )
 from workbench.planning.reference import PATH_SIZE, evaluate_paths, reference_at
+from workbench.planning.smooth import SmoothModes, SmoothPlan, plan_smooth, smooth_modes, validate_smooth_weights
 
 __all__ = [
     "FEASIBLE",
@@ -32,8 +34,13 @@ __all__ = [
     "STATUS_OK",
     "FollowerLimits",
     "InterceptionPlan",
+    "SmoothModes",
+    "SmoothPlan",
     "plan_interception",
+    "plan_smooth",
+    "smooth_modes",
     "evaluate_paths",
     "reference_at",
+    "validate_smooth_weights",
     "validate_weights",
 ]
