@@ -7,10 +7,12 @@ repeats, since the machine's other load only ever makes a repeat slower.
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +56,8 @@ def _smooth_warm_batch(order: int, n: int, rng: np.random.Generator) -> tuple[tu
     all warm-started from the plan's remaining times."""
     from workbench.planning import plan_smooth
 
-    kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0)
+    kw: dict[str, Any] = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0,
+                              c3=1.0 if order == 3 else 0.0)
     leader = np.array([[-15.0, 12.0, 3.0]])
     vel = np.array([[4.0, 0.5, 0.0]])
     d = leader[0] / np.linalg.norm(leader[0])  # the approach direction held for the mission
@@ -80,16 +83,18 @@ def bench_smooth(quick: bool) -> dict:
     rng = np.random.default_rng(0)
     out: dict[str, dict[str, dict[str, float]]] = {"cold": {}, "warm": {}}
     for order in (2, 3):
-        kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0)
+        kw: dict[str, Any] = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0,
+                                  c3=1.0 if order == 3 else 0.0)
         cold: dict[str, float] = {}
         warm: dict[str, float] = {}
         for n in (10**3, 10**5):
             repeats = 1 if quick else (10 if n <= 10**3 else 2)
             leaders = rng.uniform(-40.0, 40.0, size=(n, 3))
             vels = rng.uniform(-6.0, 6.0, size=(n, 3))
-            cold[str(n)] = n / _best_time(lambda: plan_smooth((0.0, 0.0, 0.0), leaders, vels, **kw), repeats)
+            cold[str(n)] = n / _best_time(functools.partial(plan_smooth, (0.0, 0.0, 0.0), leaders, vels, **kw),
+                                          repeats)
             args, wkw = _smooth_warm_batch(order, n, rng)
-            warm[str(n)] = n / _best_time(lambda: plan_smooth(*args, **wkw), repeats)
+            warm[str(n)] = n / _best_time(functools.partial(plan_smooth, *args, **wkw), repeats)
         out["cold"][str(order)] = cold
         out["warm"][str(order)] = warm
     return {"smooth_hyp_per_s": out}

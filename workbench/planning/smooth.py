@@ -53,12 +53,13 @@ conditions and a free duration (a 1-D table and Newton), status ``inside``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Sequence
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
 from workbench.errors import ParameterError, require_finite, require_nonneg_finite, require_positive_finite
@@ -829,7 +830,9 @@ def _small_inverse(a: np.ndarray, k: int, out: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def _start_states(m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: bool, Z1: np.ndarray, Z2: np.ndarray) -> None:
+def _start_states(
+    m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: bool, Z1: np.ndarray, Z2: np.ndarray
+) -> None:
     """End states of both phases with the junction unknowns set to 0, per axis.
 
     ``dv[k] = (e0, v0, [a0], d̂)`` of axis k.  Two phases: phase 1 runs from
@@ -1433,7 +1436,8 @@ def _cold_starts(
                 best = jv
         for a in range(nf):
             jv = cells[a]
-            if jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or cells[a - 1] >= jv) and (a == nf - 1 or cells[a + 1] >= jv):
+            if (jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or cells[a - 1] >= jv)
+                    and (a == nf - 1 or cells[a + 1] >= jv)):
                 n_cand = _keep_lowest(jv, 0.0, grid[a], n_cand, cand_T, cand_J)
         return n_cand
     c1 = _COARSE_STEP_1
@@ -2118,7 +2122,8 @@ def _plan_kernel(
             rho = RHO[lev]
             if two:
                 ns = min(max(int(1.5 * rho * T1) + 6, 6), _MAX_SAMPLES)
-                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef, vals)
+                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef,
+                              vals)
             ns = min(max(int(1.5 * rho * T2) + 6, 6), _MAX_SAMPLES)
             _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, coef, vals)
             flags = FEASIBLE
@@ -2300,8 +2305,8 @@ def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, 
                 mscan[ph, a] = PM[_W_M]
         _tables_kernel(order, mscan[0], mscan[1], r_s, v_c, tab2[lev], tab1[lev], p2tab[lev])
     arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tbi, tab2, tab1, p2tab)
-    for a in arrays:
-        a.setflags(write=False)
+    for arr in arrays:
+        arr.setflags(write=False)
     return _Levels(tuple(modes), *arrays)
 
 
@@ -2386,11 +2391,11 @@ class SmoothPlan:
             raise ValueError("this plan was made with paths=False; re-plan with paths=True")
         return self.packed
 
-    def phase(self, t: np.ndarray | float) -> np.ndarray:
+    def phase(self, t: ArrayLike) -> np.ndarray:
         """Phase at relative times ``t`` (s): 1 approach, 2 final, 3 done; (N, M)."""
         return evaluate_paths(self._require_paths(), np.maximum(np.atleast_1d(t), 0.0), relative=True)[1]
 
-    def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, *, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the absolute path at relative times ``t``.
 
         Args:
