@@ -1,0 +1,622 @@
+"""The follower flown by rotorpy: a mission flight backend for an independent cross-check.
+
+`RotorpyFlightBatch` has `workbench.mission.flight.FlightBatch`'s public interface
+(``set_follower_paths``, ``advance`` → `FlightLog`, ``follower_state``, ``leader_state``,
+``active``, ``status``, ``dock_time``, ``dock_relvel``, ``min_distance``, ``log``,
+``stop``, ``time``, ``n_runs``), so the mission loop (estimator, re-planning, selection)
+runs unchanged with the follower's flight replaced: `rotorpy_flight` makes the
+``factory(scenario, n_runs)`` that `workbench.mission.runner.run_missions` takes as its
+flight stage.
+
+What flies:
+
+* **Follower**: rotorpy's ``Multirotor`` (rotor-speed states, ``aero=True``, scipy
+  ``solve_ivp`` RK45 per step) commanded in motor speeds by rotorpy's ``SE3Control``
+  (geometric controller, Lee et al. 2010), both at the physics rate, tracking the plan in
+  force through `workbench.validation.trajectory.PlanTrajectory` (exact flat outputs).
+* **Leader**: the workbench's kinematic straight line ``L0 + V t`` (as
+  ``leader_mode="kinematic"``), whatever the scenario's ``leader.model``.
+
+Matched to the workbench's follower (`workbench.dynamics.vehicle.VehicleParams`, from
+the scenario): mass (0.85 kg), principal inertia (0.0136 kg·m² per axis), maximum thrust
+(thrust-to-weight 2, through ``rotor_speed_max = sqrt(T_max / (4 k_η))``), gravity
+(9.81 m/s² in both) and the quadratic body drag: rotorpy's parasitic drag
+``−|v_b| C v_b`` with ``C = k_d I`` is exactly the workbench's ``−k_d |v| v`` (isotropic,
+so the body frame does not matter; no wind).  Yaw is held at 0 as in the workbench.
+
+Not matched (stated, not hidden):
+
+* **Rotor aerodynamics**: with ``rotor_aero=True`` (default) rotorpy adds rotor drag
+  (H-force ``−ω_i k_d,rotor v_local``, linear in airspeed and in rotor speed), induced
+  inflow (``k_z``) and translational lift (``k_h``) at the AscTec Hummingbird's
+  coefficients, which rotorpy ships; the workbench models none of them (its only
+  aerodynamics is the body drag above).  At hover rotor speed (612 rad/s for this
+  vehicle) the rotor drag is ≈ 0.29 N per m/s, i.e. at 4 m/s about 1.2 N beside the
+  body drag's 1.6 N.  ``rotor_aero=False`` turns them off (drag then matches exactly).
+* **Motor dynamics**: rotorpy lags each rotor *speed* with ``tau_m`` (default the
+  Hummingbird's 5 ms; rotorpy needs ``tau_m > 0``), so thrust ∝ ω² lags non-linearly; the
+  workbench's default follower has no lag (``motor_tau = 0``), else a first-order lag of
+  the collective thrust.  A scenario's ``motor_tau > 0`` is used as ``tau_m``.
+* **Geometry**: the workbench has no rotors; the arm length (0.17 m, Hummingbird) and
+  the thrust/torque coefficients (``k_η``, ``k_m``) are rotorpy's and set the torque
+  authority.
+* **Controller**: ``SE3Control`` runs at the physics rate (500 Hz) with its own gains
+  (position kp 6.5/6.5/15 1/s², kd 4/4/9 1/s, attitude 544 1/s² and 46.6 1/s,
+  inertia-normalised) instead of the workbench's 50 Hz LQR (xy ≈ 1.12 / 1.50) with an
+  attitude PID; it has no tilt limit and no thrust clamp (the motors saturate), and no
+  integral action.  ``gains="workbench"`` puts the LQR's per-axis gains into SE3's
+  position loop instead.  Because SE3 has no integral action, a drag-blind follower would
+  trail its reference by ≈ drag/(m kp) and never reach the docking radius; the follower
+  keeps the workbench follower's disturbance observer (`workbench.control.disturbance`,
+  ``bias_tau`` from the scenario, at the control rate) and feeds ``−d̂`` into SE3's
+  feed-forward acceleration, as the workbench's LQR does (``disturbance_observer=False``
+  flies plain SE3Control).
+* **Integration**: rotorpy's adaptive RK45 over each physics step vs the workbench's
+  fixed-step RK4; control held over a step in both.
+* **Divergence**: besides the workbench's distance limit, a run whose speed exceeds
+  100 m/s or body rate 100 rad/s counts as diverged (rotorpy's own out-of-control limits).
+
+The log fills every `FlightLog` column (`workbench.mission.flight` ``L_*``) with
+rotorpy's quantities: ``u`` is ``F_des/m − g ẑ`` (feed-forward minus ``d̂`` included),
+the commanded thrust is that of the clipped motor commands, the true acceleration is
+rotorpy's ``v̇`` at the row's instant (its full force model), and ``L_OMEGA``,
+``L_THRUST_ACT`` (``Σ k_η ω_i²``), ``L_THRUST_RATE`` (``Σ 2 k_η ω_i ω̇_i``) are filled too.
+
+rotorpy is an optional dependency (``pip install 'workbench[rotorpy]'``): this module
+imports it only when a backend is built; `require_rotorpy` raises `RotorpyMissing` with
+a one-line message when it is not installed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from workbench import GRAVITY
+from workbench.control.attitude import C_A_ACH, C_BIAS, N_CTRL
+from workbench.control.disturbance import bias_update
+from workbench.control.lqr import axis_gains, lqr_gain
+from workbench.dynamics.rigid_body import STATE_SIZE, trim_state
+from workbench.dynamics.vehicle import P_BIAS_TAU, VehicleParams
+from workbench.errors import ParameterError, WorkbenchError, require_positive_finite
+from workbench.mission.flight import (
+    DEFAULT_LEADER,
+    FOLLOWER,
+    L_BIAS,
+    L_FA,
+    L_FP,
+    L_FQ,
+    L_FV,
+    L_LP,
+    L_LQ,
+    L_LV,
+    L_OMEGA,
+    L_PHASE,
+    L_RA,
+    L_RP,
+    L_RV,
+    L_THRUST,
+    L_THRUST_ACT,
+    L_THRUST_RATE,
+    L_TILT,
+    L_TILT_CMD,
+    L_TIME,
+    L_U,
+    LEADER,
+    N_LOG,
+    STATUS_ACTIVE,
+    STATUS_DIVERGED,
+    STATUS_DOCKED,
+    STATUS_NONFINITE,
+    STATUS_STOPPED,
+    FlightLog,
+)
+from workbench.planning.reference import N_DERIV, PATH_SIZE, reference_at, straight_line_path
+
+if TYPE_CHECKING:
+    from workbench.scenario import Scenario
+
+INSTALL_HINT = "pip install 'workbench[rotorpy]' (or: pip install rotorpy)"
+
+MAX_SPEED = 100.0
+"""Speed beyond which a rotorpy run counts as diverged, m/s (rotorpy's OVER_SPEED)."""
+MAX_BODY_RATE = 100.0
+"""Body rate beyond which a rotorpy run counts as diverged, rad/s (rotorpy's OVER_SPIN)."""
+
+GAIN_SETS = ("rotorpy", "workbench")
+
+
+class RotorpyMissing(WorkbenchError):
+    """rotorpy is asked for but not installed."""
+
+
+def require_rotorpy(what: str = "this") -> SimpleNamespace:
+    """Import the parts of rotorpy the backend uses, or raise `RotorpyMissing`.
+
+    Args:
+        what: What needs it, for the message (e.g. ``"workbench validate"``).
+
+    Returns:
+        A namespace with ``Multirotor``, ``SE3Control`` and ``quad_params`` (the
+        Hummingbird parameter dict rotorpy ships).
+    """
+    try:
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.vehicles.hummingbird_params import quad_params
+        from rotorpy.vehicles.multirotor import Multirotor
+    except ImportError:
+        raise RotorpyMissing(f"{what} needs rotorpy, which is not installed: {INSTALL_HINT}") from None
+    return SimpleNamespace(Multirotor=Multirotor, SE3Control=SE3Control, quad_params=quad_params)
+
+
+def rotorpy_available() -> bool:
+    """True when rotorpy can be imported (without raising)."""
+    try:
+        require_rotorpy()
+    except RotorpyMissing:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class RotorpySettings:
+    """How the follower is built on rotorpy (see the module docstring for what each changes).
+
+    Args:
+        rotor_aero: Rotor drag, induced inflow and translational lift at the Hummingbird's
+            coefficients (rotorpy's aerodynamics); False keeps only the matched body drag.
+        gains: ``"rotorpy"`` (SE3Control's own position gains) or ``"workbench"`` (the
+            LQR's per-axis gains at the scenario's control period).
+        disturbance_observer: Feed the follower's disturbance estimate ``−d̂`` forward
+            (``bias_tau`` of the scenario; False: plain SE3Control).
+        motor_tau: rotorpy's rotor-speed time constant, s (> 0), used when the scenario's
+            follower has no motor lag.
+        arm_length: Hub distance from the centre of mass, m (> 0).
+    """
+
+    rotor_aero: bool = True
+    gains: str = "workbench"
+    disturbance_observer: bool = True
+    motor_tau: float = 0.005
+    arm_length: float = 0.17
+
+    def __post_init__(self) -> None:
+        if self.gains not in GAIN_SETS:
+            raise ParameterError("gains", self.gains, " or ".join(repr(g) for g in GAIN_SETS))
+        object.__setattr__(self, "motor_tau", require_positive_finite("motor_tau", self.motor_tau))
+        object.__setattr__(self, "arm_length", require_positive_finite("arm_length", self.arm_length))
+        object.__setattr__(self, "rotor_aero", bool(self.rotor_aero))
+        object.__setattr__(self, "disturbance_observer", bool(self.disturbance_observer))
+
+
+def rotorpy_params(vehicle: VehicleParams, settings: RotorpySettings, base: dict[str, Any]) -> dict[str, Any]:
+    """rotorpy's parameter dict for the workbench vehicle.
+
+    Args:
+        vehicle: The workbench follower.
+        settings: Backend settings.
+        base: rotorpy's Hummingbird dict (rotor coefficients and geometry start from it).
+    """
+    p = dict(base)
+    jx, jy, jz = vehicle.inertia
+    k_eta = float(p["k_eta"])
+    d = settings.arm_length
+    s = math.sqrt(0.5)
+    p.update(
+        mass=vehicle.mass, Ixx=jx, Iyy=jy, Izz=jz, Ixy=0.0, Ixz=0.0, Iyz=0.0,
+        # rotorpy's parasitic drag −|v_b| C v_b with C = k_d·I is the workbench's −k_d|v|v
+        c_Dx=vehicle.drag_coefficient, c_Dy=vehicle.drag_coefficient, c_Dz=vehicle.drag_coefficient,
+        rotor_speed_min=0.0,
+        rotor_speed_max=math.sqrt(vehicle.thrust_max / (4.0 * k_eta)),
+        tau_m=vehicle.motor_tau if vehicle.motor_tau > 0.0 else settings.motor_tau,
+        motor_noise_std=0.0,
+        rotor_pos={
+            "r1": d * np.array([s, s, 0.0]), "r2": d * np.array([s, -s, 0.0]),
+            "r3": d * np.array([-s, -s, 0.0]), "r4": d * np.array([-s, s, 0.0]),
+        },
+    )
+    if not settings.rotor_aero:
+        p.update(k_d=0.0, k_z=0.0, k_h=0.0, k_flap=0.0)
+    return p
+
+
+def _rotation_from_b3(b3: np.ndarray, yaw: float) -> np.ndarray:
+    """Rotation with body z along ``b3`` and heading ``yaw``, built as SE3Control builds R_des."""
+    c1 = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    b2 = np.cross(b3, c1)
+    b2 /= np.linalg.norm(b2)
+    return np.stack([np.cross(b2, b3), b2, b3], axis=1)
+
+
+def _quat_xyzw(r: np.ndarray) -> np.ndarray:
+    return Rotation.from_matrix(r).as_quat()
+
+
+def _tilt(b3: np.ndarray) -> float:
+    return math.atan2(math.hypot(b3[0], b3[1]), b3[2])
+
+
+def rotorpy_trim(vehicle: Any, velocity: np.ndarray, *, yaw: float = 0.0, iterations: int = 60) -> dict[str, np.ndarray]:
+    """Attitude and equal rotor speeds that hold ``velocity`` against gravity and rotorpy's aero.
+
+    Fixed-point iteration on the thrust vector with rotorpy's own body wrench (parasitic
+    and rotor drag, translational lift); the residual torque of equal rotors is left to
+    the controller.
+
+    Args:
+        vehicle: A rotorpy ``Multirotor``.
+        velocity: World velocity, m/s, (3,).
+        yaw: Heading, rad.
+        iterations: Fixed-point iterations.
+
+    Returns:
+        ``{"q": [x, y, z, w], "rotor_speeds": (4,)}``.
+    """
+    v = np.asarray(velocity, dtype=np.float64)
+    weight = np.array([0.0, 0.0, -vehicle.mass * vehicle.g])
+    f = -weight
+    for _ in range(iterations):
+        thrust = float(np.linalg.norm(f))
+        r = _rotation_from_b3(f / thrust, yaw)
+        omega = np.full(vehicle.num_rotors, math.sqrt(thrust / (vehicle.num_rotors * vehicle.k_eta)))
+        force_b, _ = vehicle.compute_body_wrench(np.zeros(3), omega, r.T @ v)
+        aero = r @ force_b - thrust * r[:, 2]
+        f_new = -(weight + aero)
+        if np.linalg.norm(f_new - f) < 1e-12 * thrust:
+            f = f_new
+            break
+        f = f_new
+    thrust = float(np.linalg.norm(f))
+    r = _rotation_from_b3(f / thrust, yaw)
+    omega = np.full(vehicle.num_rotors, math.sqrt(thrust / (vehicle.num_rotors * vehicle.k_eta)))
+    return {"q": _quat_xyzw(r), "rotor_speeds": omega}
+
+
+def _per_run(name: str, value: Any, n_runs: int) -> np.ndarray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.shape == (3,):
+        a = np.broadcast_to(a, (n_runs, 3))
+    if a.shape != (n_runs, 3) or not np.all(np.isfinite(a)):
+        raise ParameterError(name, a.shape, f"three finite numbers, (3,) or ({n_runs}, 3)")
+    return np.array(a, dtype=np.float64)
+
+
+class RotorpyFlightBatch:
+    """R follower flights on rotorpy against the kinematic leader, with FlightBatch's interface.
+
+    Runs fly one after another in Python (rotorpy is not batched here); each keeps its
+    rotorpy state dict, its plan and its disturbance observer across `advance` calls.
+
+    Args:
+        follower_position: Follower start, m, (3,) or (R, 3).
+        leader_position: Leader start, m, (3,) or (R, 3).
+        leader_velocity: Leader's constant velocity, m/s, (3,) or (R, 3).
+        n_runs: R (default 1).
+        follower_velocity: Follower start velocity, m/s (default 0); it starts trimmed.
+        follower: The workbench follower whose parameters are matched (default `VehicleParams()`).
+        leader: The leader's parameters (its trim attitude only; it flies kinematically).
+        docking_offset: Docking point relative to the leader, m.
+        physics_dt: Physics (and SE3Control) step, s.
+        control_every: Physics steps per control step (disturbance observer, log rows).
+        r_dock: Docking radius, m.
+        divergence_limit: Follower–docking-point distance that counts as diverged, m.
+        log_every: Control steps per log row (0: no log).
+        settings: How rotorpy's follower is built (`RotorpySettings`).
+    """
+
+    def __init__(
+        self,
+        follower_position: np.ndarray,
+        leader_position: np.ndarray,
+        leader_velocity: np.ndarray,
+        *,
+        n_runs: int = 1,
+        follower_velocity: np.ndarray | None = None,
+        follower: VehicleParams | None = None,
+        leader: VehicleParams | None = None,
+        docking_offset: np.ndarray | None = None,
+        physics_dt: float = 1.0 / 500.0,
+        control_every: int = 10,
+        r_dock: float = 0.15,
+        divergence_limit: float = 1e3,
+        log_every: int = 1,
+        settings: RotorpySettings | None = None,
+    ) -> None:
+        rp = require_rotorpy("the rotorpy flight backend")
+        if isinstance(n_runs, bool) or int(n_runs) != n_runs or n_runs < 1:
+            raise ParameterError("n_runs", n_runs, "an integer >= 1")
+        r = self.n_runs = int(n_runs)
+        self.dt = require_positive_finite("physics_dt", physics_dt)
+        if int(control_every) != control_every or control_every < 1:
+            raise ParameterError("control_every", control_every, "an integer >= 1")
+        self.control_every = int(control_every)
+        self.r_dock = require_positive_finite("r_dock", r_dock)
+        self.divergence_limit = require_positive_finite("divergence_limit", divergence_limit)
+        if int(log_every) != log_every or log_every < 0:
+            raise ParameterError("log_every", log_every, "an integer >= 0")
+        self.log_period = self.control_every * int(log_every)
+        self.settings = settings if settings is not None else RotorpySettings()
+        self.follower_params = follower if follower is not None else VehicleParams()
+        self.leader_params = leader if leader is not None else DEFAULT_LEADER
+        self.leader_mode = "kinematic"
+
+        fp = _per_run("follower_position", follower_position, r)
+        fv = _per_run("follower_velocity", np.zeros(3) if follower_velocity is None else follower_velocity, r)
+        lp = _per_run("leader_position", leader_position, r)
+        lv = _per_run("leader_velocity", leader_velocity, r)
+        self.docking_offset = _per_run("docking_offset", np.zeros(3) if docking_offset is None else docking_offset, r)
+        self._leader_p0, self._leader_v = lp, lv
+
+        self.quad_params = rotorpy_params(self.follower_params, self.settings, rp.quad_params)
+        self.vehicle = rp.Multirotor(self.quad_params, control_abstraction="cmd_motor_speeds", aero=True)
+        self.controller = rp.SE3Control(self.quad_params)
+        if self.settings.gains == "workbench":
+            k = axis_gains(lqr_gain(self.dt * self.control_every))
+            self.controller.kp_pos = np.array(k[:, 0])
+            self.controller.kd_pos = np.array(k[:, 1])
+        self._k_eta = float(self.quad_params["k_eta"])
+        self._w_min = float(self.quad_params["rotor_speed_min"])
+        self._w_max = float(self.quad_params["rotor_speed_max"])
+        self._tau_m = float(self.quad_params["tau_m"])
+        obs = self.follower_params.pack()
+        if not self.settings.disturbance_observer:
+            obs[P_BIAS_TAU] = 0.0
+        self._observer_params = obs
+        self._thrust_max = self.follower_params.thrust_max
+
+        from workbench.validation.trajectory import PlanTrajectory
+
+        self.state = np.zeros((r, 2, STATE_SIZE))
+        self._rp_state: list[dict[str, np.ndarray]] = []
+        self._traj: list[PlanTrajectory] = []
+        trims: dict[bytes, dict[str, np.ndarray]] = {}
+        for i in range(r):
+            key = fv[i].tobytes()
+            if key not in trims:
+                trims[key] = rotorpy_trim(self.vehicle, fv[i])
+            trim = trims[key]
+            self._rp_state.append({
+                "x": fp[i].copy(), "v": fv[i].copy(), "q": trim["q"].copy(), "w": np.zeros(3),
+                "wind": np.zeros(3), "rotor_speeds": trim["rotor_speeds"].copy(),
+            })
+            self._sync(i)
+            self.state[i, LEADER] = trim_state(self.leader_params, lp[i], lv[i])
+            # until the first plan arrives the follower holds the line through its start
+            self._traj.append(PlanTrajectory(straight_line_path(fp[i], fv[i])))
+        self.ctrl = np.zeros((r, N_CTRL))
+        self._acc_sum = np.zeros((r, 3))
+        self._acc_n = np.zeros(r, dtype=np.int64)
+        self._bias = np.zeros((r, 3))
+
+        self.step = 0
+        self.status = np.zeros(r, dtype=np.int64)
+        self.dock_time = np.full(r, np.nan)
+        self.dock_relvel = np.full((r, 3), np.nan)
+        d = np.linalg.norm(self.state[:, FOLLOWER, :3] - self.state[:, LEADER, :3] - self.docking_offset, axis=1)
+        self.min_distance = d.copy()
+        at_start = d < self.r_dock
+        self.status[at_start] = STATUS_DOCKED
+        self.dock_time[at_start] = 0.0
+        self.dock_relvel[at_start] = self.state[at_start, FOLLOWER, 3:6] - self.state[at_start, LEADER, 3:6]
+        self._log = np.full((r, 64, N_LOG), np.nan)
+        self.n_logged = 0
+
+    @classmethod
+    def from_scenario(
+        cls, scenario: "Scenario", n_runs: int, *, settings: RotorpySettings | None = None
+    ) -> "RotorpyFlightBatch":
+        """The backend for ``n_runs`` runs of ``scenario`` (the same starts `run_missions` uses)."""
+        from workbench.mission.runner import follower_vehicle, leader_vehicle
+
+        m, lead, fol = scenario.mission, scenario.leader, scenario.follower
+        return cls(
+            np.array(fol.start), np.array(lead.start), np.array(lead.velocity), n_runs=n_runs,
+            follower_velocity=np.array(fol.velocity), follower=follower_vehicle(scenario),
+            leader=leader_vehicle(scenario), docking_offset=np.array(scenario.planner.docking_offset),
+            physics_dt=1.0 / m.physics_rate, control_every=int(round(m.physics_rate / m.control_rate)),
+            r_dock=m.r_dock, settings=settings,
+        )
+
+    # -- FlightBatch's interface -------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Current simulation time, s."""
+        return self.step * self.dt
+
+    @property
+    def active(self) -> np.ndarray:
+        """(R,) bool: runs still flying."""
+        return self.status == STATUS_ACTIVE
+
+    @property
+    def follower_state(self) -> np.ndarray:
+        """(R, 13) follower state (p m, v m/s, q wxyz, body rates rad/s), workbench layout."""
+        return self.state[:, FOLLOWER]
+
+    @property
+    def leader_state(self) -> np.ndarray:
+        """(R, 13) leader state."""
+        return self.state[:, LEADER]
+
+    @property
+    def log(self) -> FlightLog:
+        """Everything logged so far (views, (R, n_logged, N_LOG))."""
+        return FlightLog(self._log[:, : self.n_logged])
+
+    def set_follower_paths(self, paths: np.ndarray, *, runs: np.ndarray | None = None) -> None:
+        """Swap in the follower's packed path(s), as `FlightBatch.set_follower_paths`."""
+        p = np.asarray(paths, dtype=np.float64)
+        if p.shape[-1:] != (PATH_SIZE,) or p.ndim > 2 or np.isnan(p).any():
+            raise ParameterError("paths", p.shape, f"(..., {PATH_SIZE}) rows without NaN")
+        idx = np.arange(self.n_runs) if runs is None else np.arange(self.n_runs)[runs]
+        rows = np.broadcast_to(p, (idx.size, PATH_SIZE)) if p.ndim == 1 else p
+        if rows.shape[0] != idx.size:
+            raise ParameterError("paths", p.shape, f"one row per selected run ({idx.size})")
+        for j, i in enumerate(idx):
+            self._traj[int(i)].set_path(rows[j])
+
+    def stop(self, runs: np.ndarray) -> None:
+        """Mark still-active runs as stopped (e.g. on a time limit)."""
+        sel = np.zeros(self.n_runs, dtype=bool)
+        sel[runs] = True
+        self.status[sel & self.active] = STATUS_STOPPED
+
+    def advance(self, n_steps: int) -> FlightLog:
+        """Advance all active runs by ``n_steps`` physics steps; the rows written, as `FlightBatch`."""
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ParameterError("n_steps", n_steps, "an integer >= 0")
+        ks = np.arange(self.step, self.step + n_steps)
+        row_steps = ks[ks % self.log_period == 0] if self.log_period > 0 else ks[:0]
+        start, need = self.n_logged, self.n_logged + row_steps.size
+        if need > self._log.shape[1]:
+            grown = np.full((self.n_runs, max(need, 2 * self._log.shape[1]), N_LOG), np.nan)
+            grown[:, :start] = self._log[:, :start]
+            self._log = grown
+        self._log[:, start:need] = np.nan
+        self._log[:, start:need, L_TIME] = row_steps * self.dt
+        for i in range(self.n_runs):
+            if self.status[i] == STATUS_ACTIVE:
+                self._fly(i, n_steps, start)
+        self.n_logged = need
+        self.step += n_steps
+        return FlightLog(self._log[:, start:need])
+
+    # -- internals ---------------------------------------------------------------------
+    def _sync(self, i: int) -> None:
+        """Copy run ``i``'s rotorpy state into the workbench-layout state row."""
+        s = self._rp_state[i]
+        row = self.state[i, FOLLOWER]
+        row[0:3] = s["x"]
+        row[3:6] = s["v"]
+        q = s["q"]
+        row[6:10] = (q[3], q[0], q[1], q[2])  # rotorpy [x, y, z, w] → workbench [w, x, y, z]
+        row[10:13] = s["w"]
+
+    def _observer_step(self, i: int, v: np.ndarray) -> None:
+        """Disturbance observer at a control step (the workbench follower's, unchanged)."""
+        c = self.ctrl[i]
+        if self._acc_n[i] > 0:
+            # the acceleration the commands of the last period asked for, clamped as thrust
+            c[C_A_ACH : C_A_ACH + 3] = self._acc_sum[i] / self._acc_n[i]
+        bias_update(c, float(v[0]), float(v[1]), float(v[2]), self._observer_params, self.dt * self.control_every)
+        self._bias[i] = c[C_BIAS : C_BIAS + 3]
+        self._acc_sum[i] = 0.0
+        self._acc_n[i] = 0
+
+    def _fly(self, i: int, n_steps: int, slot0: int) -> None:
+        veh, ctl, traj = self.vehicle, self.controller, self._traj[i]
+        s = self._rp_state[i]
+        lg = self._log[i]
+        lp0, lv = self._leader_p0[i], self._leader_v[i]
+        off = self.docking_offset[i]
+        m = self.follower_params.mass
+        gz = np.array([0.0, 0.0, GRAVITY])
+        slot = slot0
+        ref = np.empty(3 * N_DERIV)
+        for j in range(n_steps):
+            k = self.step + j
+            t = k * self.dt
+            is_ctrl = k % self.control_every == 0
+            if is_ctrl:
+                self._observer_step(i, s["v"])
+            flat = traj.update(t)
+            flat["x_ddot"] = flat["x_ddot"] - self._bias[i]
+            try:
+                control = ctl.update(t, s, flat)
+            except (ValueError, FloatingPointError, ZeroDivisionError):
+                self._end(i, STATUS_NONFINITE)
+                return
+            f_des = control["cmd_acc"] * m
+            fn = float(np.linalg.norm(f_des))
+            f_ach = f_des * (self._thrust_max / fn) if fn > self._thrust_max else f_des
+            self._acc_sum[i] += f_ach / m - gz
+            self._acc_n[i] += 1
+            if self.log_period > 0 and k % self.log_period == 0:
+                self._write_row(lg[slot], i, t, s, control, flat, traj, ref, f_des)
+                slot += 1
+            try:
+                s = veh.step(s, control, self.dt)
+            except (ValueError, FloatingPointError, ZeroDivisionError):
+                self._end(i, STATUS_NONFINITE)
+                return
+            self._rp_state[i] = s
+            self._sync(i)
+            t1 = (k + 1) * self.dt
+            lpos = lp0 + lv * t1
+            self.state[i, LEADER, 0:3] = lpos
+            self.state[i, LEADER, 3:6] = lv
+            d = float(np.linalg.norm(s["x"] - lpos - off))
+            if d < self.min_distance[i]:
+                self.min_distance[i] = d
+            if d < self.r_dock:
+                self.status[i] = STATUS_DOCKED
+                self.dock_time[i] = t1
+                self.dock_relvel[i] = s["v"] - lv
+                return
+            if not d <= self.divergence_limit:
+                self._end(i, STATUS_DIVERGED if math.isfinite(d) else STATUS_NONFINITE)
+                return
+            if not (np.linalg.norm(s["v"]) <= MAX_SPEED and np.linalg.norm(s["w"]) <= MAX_BODY_RATE):
+                self._end(i, STATUS_DIVERGED if np.all(np.isfinite(s["v"])) else STATUS_NONFINITE)
+                return
+
+    def _end(self, i: int, status: int) -> None:
+        self.status[i] = status
+
+    def _write_row(
+        self, row: np.ndarray, i: int, t: float, s: dict, control: dict, flat: dict, traj: Any,
+        ref: np.ndarray, f_des: np.ndarray,
+    ) -> None:
+        fs, ls = self.state[i, FOLLOWER], self.state[i, LEADER]
+        row[L_FP : L_FP + 3] = fs[0:3]
+        row[L_FV : L_FV + 3] = fs[3:6]
+        row[L_FQ : L_FQ + 4] = fs[6:10]
+        row[L_LP : L_LP + 3] = ls[0:3]
+        row[L_LV : L_LV + 3] = ls[3:6]
+        row[L_LQ : L_LQ + 4] = ls[6:10]
+        phase = reference_at(traj.rows[traj.plan_index(t)], t, ref)
+        row[L_RP : L_RP + 3] = ref[0:3]
+        row[L_RV : L_RV + 3] = ref[3:6]
+        row[L_RA : L_RA + 3] = ref[6:9]
+        m = self.follower_params.mass
+        row[L_U : L_U + 3] = f_des / m - np.array([0.0, 0.0, GRAVITY])
+        row[L_BIAS : L_BIAS + 3] = self._bias[i]
+        w_cmd = np.clip(control["cmd_motor_speeds"], self._w_min, self._w_max)
+        row[L_THRUST] = self._k_eta * float(np.sum(w_cmd**2))
+        b3 = Rotation.from_quat(s["q"]).as_matrix()[:, 2]
+        row[L_TILT] = _tilt(b3)
+        fn = float(np.linalg.norm(f_des))
+        row[L_TILT_CMD] = _tilt(f_des / fn) if fn > 0.0 else 0.0
+        row[L_FA : L_FA + 3] = self.vehicle.statedot(s, control, self.dt)["vdot"]
+        row[L_PHASE] = phase
+        row[L_OMEGA : L_OMEGA + 3] = s["w"]
+        w = s["rotor_speeds"]
+        row[L_THRUST_ACT] = self._k_eta * float(np.sum(w**2))
+        row[L_THRUST_RATE] = float(np.sum(2.0 * self._k_eta * w * (w_cmd - w) / self._tau_m))
+
+
+FlightFactory = Callable[["Scenario", int], Any]
+
+
+def rotorpy_flight(settings: RotorpySettings | None = None) -> FlightFactory:
+    """The flight stage ``factory(scenario, n_runs)`` that flies the follower on rotorpy.
+
+    Checks for rotorpy at once, so a missing install fails before any mission starts.
+
+    Args:
+        settings: How rotorpy's follower is built (default `RotorpySettings()`).
+    """
+    require_rotorpy("the rotorpy flight backend")
+    chosen = settings if settings is not None else RotorpySettings()
+
+    def factory(scenario: "Scenario", n_runs: int) -> RotorpyFlightBatch:
+        return RotorpyFlightBatch.from_scenario(scenario, n_runs, settings=chosen)
+
+    return factory
