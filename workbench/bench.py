@@ -286,12 +286,47 @@ def bench_sweep(quick: bool) -> dict:
     }
 
 
+def bench_peer(quick: bool) -> dict:
+    """Native vs rotorpy wall time for the same 20 s mission, measured in this one run.
+
+    The workbench's figure is the best of a few repeats after warm-up (as ``mission_ms``);
+    rotorpy's is one flight (it takes tens of seconds), after a 0.2 s warm-up flight.  The
+    ratio is rotorpy's time over the workbench's.  Skipped with a note when rotorpy is not
+    installed.
+    """
+    from workbench.mission import run_missions
+    from workbench.scenario import Scenario
+    from workbench.validation.harness import fly_missions
+    from workbench.validation.rotorpy_backend import INSTALL_HINT, rotorpy_available, rotorpy_flight
+
+    if not rotorpy_available():
+        return {"peer_rotorpy_speedup": f"skipped: rotorpy is not installed ({INSTALL_HINT})"}
+    # the same full-length flight as mission_ms (a 1 mm docking radius keeps it flying 20 s)
+    flight_s = 2.0 if quick else 20.0
+    full = Scenario().with_overrides([f"mission.time_limit={flight_s:g}", "mission.r_dock=0.001"])
+    native = _best_time(lambda: run_missions(full), 2 if quick else 5)
+    factory = rotorpy_flight()
+    fly_missions(Scenario().with_overrides(["mission.time_limit=0.2"]), flight=factory)
+    t = time.perf_counter()
+    peer = fly_missions(full, flight=factory)
+    rotorpy_s = time.perf_counter() - t
+    flown = float(np.nanmax(peer.log.time[0]))
+    return {
+        "peer_rotorpy_speedup": rotorpy_s / native,
+        "peer_rotorpy_setup": {
+            "flight_s": flown, "native_ms": native * 1e3, "rotorpy_s": rotorpy_s,
+            "rotorpy_realtime": flown / rotorpy_s,
+        },
+    }
+
+
 SECTIONS: dict[str, Section] = {
     "planner": bench_planner,
     "smooth": bench_smooth,
     "mission": bench_mission,
     "ui": bench_ui,
     "sweep": bench_sweep,
+    "peer": bench_peer,
 }
 
 TARGETS = {

@@ -537,6 +537,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--overwrite", action="store_true", help="write into a non-empty --out, replacing same-named files")
     rp.set_defaults(func=_cmd_reproduce)
 
+    from workbench.validate import add_parser as add_validate_parser
+
+    add_validate_parser(sub)  # workbench validate (rotorpy cross-check; rotorpy imported only when run)
+
     d = sub.add_parser("derive", help="print the symbolic derivations of the planners (sympy, checked)")
     d.add_argument("--order", type=int, choices=(1, 2, 3), default=None,
                    help="1: the corrected two-phase path (the paper's eqs 1-14); 2, 3: the smooth path "

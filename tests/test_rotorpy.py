@@ -1,0 +1,355 @@
+"""The cross-check on rotorpy: plan → trajectory adapter, the rotorpy flight backend, validate.
+
+The adapter needs no rotorpy; every test that flies rotorpy is skipped when it is not
+installed (CI installs the ``rotorpy`` extra).  rotorpy flies about 1–2 s of wall time per
+simulated second here, so the flights are kept short.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.errors import ParameterError
+from workbench.planning import plan_interception
+from workbench.planning.reference import (
+    I_TF,
+    I_TI,
+    PATH_SIZE,
+    PHASE1,
+    PHASE2,
+    B_NMODES,
+    B_P0,
+    B_P1,
+    clear_row,
+    evaluate_paths,
+    set_mode,
+    straight_line_path,
+)
+from workbench.validation.rotorpy_backend import rotorpy_available
+from workbench.validation.trajectory import FLAT_KEYS, PlanTrajectory
+
+ROOT = Path(__file__).resolve().parents[1]
+needs_rotorpy = pytest.mark.skipif(not rotorpy_available(), reason="rotorpy is not installed (extra 'rotorpy')")
+
+
+def order1_plans() -> np.ndarray:
+    """Two order-1 plans (the closed form), the second starting 1.3 s after the first."""
+    a = plan_interception((-2.0, -6.0, 9.0), np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]),
+                          w1=1.5, w2=1.8, r_s=1.5).packed
+    b = plan_interception((1.0, -3.0, 9.5), np.array([[5.2, 0.1, 10.0]]), np.array([[4.0, 0.2, 0.0]]),
+                          w1=1.5, w2=1.8, r_s=1.5, t0=1.3).packed
+    return np.concatenate([a, b])
+
+
+def modal_row() -> np.ndarray:
+    """A row with complex (oscillating) and real modes in both phases, as the smooth
+    planners of orders 2–3 write them; not from a planner, so nothing about it is special."""
+    row = np.zeros(PATH_SIZE)
+    clear_row(row, 0.4)
+    row[I_TI], row[I_TF] = 1.7, 4.0
+    row[3:6] = (1.0, -2.0, 8.0)
+    row[6:9] = (3.0, 0.5, -0.2)
+    row[PHASE1 + B_NMODES] = 3
+    row[PHASE1 + B_P0 : PHASE1 + B_P0 + 3] = (0.3, -0.1, 0.2)
+    row[PHASE1 + B_P1 : PHASE1 + B_P1 + 3] = (-0.4, 0.2, 0.1)
+    for m, (lr, li, tau, amp) in enumerate([(-0.8, 1.3, 0.0, (0.5, -0.2, 0.3, 0.1, -0.4, 0.25)),
+                                             (0.6, 0.0, 1.7, (-0.7, 0.0, 0.2, 0.0, 0.1, 0.0)),
+                                             (-1.5, 2.2, 0.0, (0.1, 0.3, -0.2, 0.2, 0.05, -0.1))]):
+        a = set_mode(row, PHASE1, m, lr, li, tau)
+        row[a : a + 6] = amp
+    row[PHASE2 + B_NMODES] = 2
+    row[PHASE2 + B_P0 : PHASE2 + B_P0 + 3] = (0.1, 0.2, -0.1)
+    row[PHASE2 + B_P1 : PHASE2 + B_P1 + 3] = (0.2, -0.1, 0.0)
+    for m, (lr, li, tau, amp) in enumerate([(-2.0, 0.7, 1.7, (0.2, 0.1, -0.3, 0.2, 0.1, -0.1)),
+                                             (1.1, 0.0, 4.0, (0.05, 0.0, -0.1, 0.0, 0.2, 0.0))]):
+        a = set_mode(row, PHASE2, m, lr, li, tau)
+        row[a : a + 6] = amp
+    return row
+
+
+# --- adapter ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("which", ["order1", "modal"])
+def test_adapter_equals_closed_form(which: str) -> None:
+    """update(t) returns exactly the evaluator's values of the plan in force, every key."""
+    rows = order1_plans() if which == "order1" else modal_row()[None, :]
+    times = np.concatenate([np.linspace(rows[0, 0], rows[0, 0] + 9.0, 301), [rows[0, 0] + rows[0, I_TI]]])
+    traj = PlanTrajectory(rows)
+    batch = traj.evaluate(times)
+    for j, t in enumerate(times):
+        flat = traj.update(t)
+        in_force = rows[traj.plan_index(t)]
+        expect, _ = evaluate_paths(in_force, [t], n_deriv=5)
+        for d, key in enumerate(FLAT_KEYS):
+            assert flat[key].shape == (3,)
+            np.testing.assert_array_equal(flat[key], expect[0, 0, d])
+            np.testing.assert_array_equal(batch[key][j], expect[0, 0, d])
+        assert flat["yaw"] == 0.0 and flat["yaw_dot"] == 0.0 and flat["yaw_ddot"] == 0.0
+    if which == "order1":
+        # the schedule switches plans at the second plan's start
+        assert traj.plan_index(1.299) == 0 and traj.plan_index(1.3) == 1
+
+
+@pytest.mark.parametrize("which", ["order1", "modal"])
+def test_adapter_derivatives_match_finite_differences(which: str) -> None:
+    """Inside each phase every flat derivative is the time derivative of the one before it."""
+    row = order1_plans()[0] if which == "order1" else modal_row()
+    traj = PlanTrajectory(row)
+    t0, t_i, t_f = row[0], row[I_TI], row[I_TF]
+    h = 1e-5
+    checked = 0
+    for lo, hi in ((0.0, t_i), (t_i, t_f), (t_f, t_f + 3.0)):
+        if hi - lo < 0.2:
+            continue
+        for t in t0 + np.linspace(lo + 0.05, hi - 0.05, 9):
+            up, down, mid = traj.update(t + h), traj.update(t - h), traj.update(t)
+            for k in range(4):
+                fd = (up[FLAT_KEYS[k]] - down[FLAT_KEYS[k]]) / (2 * h)
+                scale = 1.0 + np.abs(mid[FLAT_KEYS[k + 1]]).max()
+                np.testing.assert_allclose(fd, mid[FLAT_KEYS[k + 1]], atol=2e-5 * scale, rtol=0)
+                checked += 1
+    assert checked >= 4 * 9 * 2
+
+
+def test_adapter_rejects_bad_input() -> None:
+    with pytest.raises(ParameterError, match="paths"):
+        PlanTrajectory(np.zeros(5))
+    with pytest.raises(ParameterError, match="path_times"):
+        PlanTrajectory(order1_plans(), [2.0, 1.0])
+    bad = straight_line_path(np.zeros(3), np.ones(3))
+    bad[3] = np.nan
+    with pytest.raises(ParameterError, match="paths"):
+        PlanTrajectory(bad)
+
+
+@needs_rotorpy
+def test_plan_flies_in_rotorpys_own_environment() -> None:
+    """A rotorpy user hands a workbench plan to rotorpy's Environment as a trajectory."""
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.environments import Environment
+    from rotorpy.vehicles.hummingbird_params import quad_params
+    from rotorpy.vehicles.multirotor import Multirotor
+    from rotorpy.world import World
+
+    # a slow leader ahead: a gentle plan rotorpy's Hummingbird follows with its own gains
+    plan = plan_interception((0.0, 0.0, 1.0), np.array([[3.0, 1.0, 1.5]]), np.array([[0.5, 0.0, 0.0]]),
+                             w1=0.3, w2=0.3, r_s=1.0).packed[0]
+    traj = PlanTrajectory(plan)
+    start = traj.update(0.0)
+    x0 = {"x": start["x"], "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+          "wind": np.zeros(3), "rotor_speeds": np.full(4, 1788.53)}
+    env = Environment(vehicle=Multirotor(quad_params, initial_state=x0), controller=SE3Control(quad_params),
+                      trajectory=traj, world=World.empty((-50, 50, -50, 50, -50, 50)), sim_rate=100)
+    result = env.run(t_final=4.0, terminate=False)
+    assert "Timeout" in result["exit"].value
+    t = result["time"]
+    np.testing.assert_array_equal(result["flat"]["x_dot"][-1], traj.update(t[-1])["x_dot"])
+    err = np.linalg.norm(result["state"]["x"] - result["flat"]["x"], axis=1)
+    assert err[-1] < 0.1, err[-1]
+
+
+# --- the rotorpy flight backend ------------------------------------------------------------
+
+
+INTERFACE = ("set_follower_paths", "advance", "follower_state", "leader_state", "active", "status", "dock_time",
+             "dock_relvel", "min_distance", "log", "stop", "time", "n_runs")
+
+
+@needs_rotorpy
+def test_trim_is_an_equilibrium_of_rotorpys_model() -> None:
+    """The start state holds its velocity against gravity, body drag and rotor aerodynamics."""
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch
+
+    v = np.array([4.0, -1.0, 0.5])
+    fb = RotorpyFlightBatch([0.0, 0.0, 5.0], [50.0, 0.0, 5.0], [0.0, 0.0, 0.0], follower_velocity=v)
+    s = fb._rp_state[0]
+    vdot = fb.vehicle.statedot(s, {"cmd_motor_speeds": s["rotor_speeds"]}, fb.dt)["vdot"]
+    assert np.abs(vdot).max() < 1e-9
+    # the thrust axis leans into the flight direction, against the drag
+    w, x, y, z = fb.follower_state[0, 6:10]
+    b3 = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+    assert np.dot(b3[:2], v[:2]) > 0.1
+    assert fb.log.data.shape[1] == 0 and fb.time == 0.0
+
+
+@needs_rotorpy
+def test_hover_and_step_back_to_hover() -> None:
+    """Hover holds to 1 µm; from 1 m off its hover point the follower is back within 4 cm
+    after 5 s and within 2 cm after 6 s (the workbench's LQR gains in SE3's position loop)."""
+    from workbench.mission.flight import FlightBatch
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch
+
+    fb = RotorpyFlightBatch([0.0, 0.0, 5.0], [100.0, 0.0, 5.0], [0.0, 0.0, 0.0], n_runs=2)
+    native = FlightBatch([0.0, 0.0, 5.0], [100.0, 0.0, 5.0], [0.0, 0.0, 0.0], n_runs=2)
+    for name in INTERFACE:
+        assert hasattr(native, name) and hasattr(fb, name), name
+    lg = fb.advance(500)
+    assert lg.data.shape == (2, 50, fb.log.data.shape[2])
+    err = np.linalg.norm(lg.follower_p - lg.ref_p, axis=2)
+    assert err.max() < 1e-6 and np.degrees(lg.tilt).max() < 1e-3
+    fb.stop([0])
+    assert fb.status.tolist() == [4, 0]
+    # run 1 is asked to hold a point 1 m away (0.6 m sideways, 0.8 m up); run 0 has stopped
+    fb.set_follower_paths(straight_line_path(np.array([0.6, 0.0, 5.8]), np.zeros(3)), runs=[1])
+    lg = fb.advance(3000)
+    assert np.isnan(lg.follower_p[0]).all() and np.isfinite(lg.time[0]).all()
+    err = np.linalg.norm(lg.follower_p[1] - lg.ref_p[1], axis=1)
+    t = lg.time[1] - 1.0  # since the step
+    assert err[0] == pytest.approx(1.0)
+    assert err[t >= 5.0].max() < 0.04, err[t >= 5.0].max()
+    assert err[-1] < 0.02, err[-1]
+    assert fb.active.tolist() == [False, True] and fb.time == pytest.approx(7.0)
+
+
+@needs_rotorpy
+def test_straight_line_tracks_and_log_is_physical() -> None:
+    """A 3.2 m/s line: within 5 cm once the drag estimate has settled (t ≥ 5 s), 0.45 m at
+    worst before; the logged acceleration is the velocity's rate of change."""
+    from workbench.mission.flight import L_OMEGA, L_THRUST_ACT, L_THRUST_RATE
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch
+
+    v = np.array([3.0, 1.0, 0.0])
+    fb = RotorpyFlightBatch([0.0, 0.0, 5.0], [100.0, 0.0, 5.0], [0.0, 0.0, 0.0], follower_velocity=v)
+    fb.set_follower_paths(straight_line_path(np.array([0.0, 0.0, 5.0]), v))
+    lg = fb.advance(2500)
+    lg = fb.advance(2500)  # in two calls: observer and plan persist across advance
+    lg = fb.log
+    t = lg.time[0]
+    err = np.linalg.norm(lg.follower_p[0] - lg.ref_p[0], axis=1)
+    assert err.max() < 0.45
+    assert err[t >= 5.0].max() < 0.05, err[t >= 5.0].max()
+    assert not np.isnan(lg.data[0]).any()  # every column, including body rates and thrust rate
+    # the disturbance estimate has learned the drag: it opposes the velocity
+    assert np.dot(lg.bias[0, -1], v) < -0.5 * np.linalg.norm(v)
+    # acceleration (rotorpy's own force model) vs the logged velocity's central difference
+    period = t[1] - t[0]
+    fd = (lg.follower_v[0, 2:] - lg.follower_v[0, :-2]) / (2 * period)
+    steady = t[1:-1] >= 3.0
+    np.testing.assert_allclose(lg.follower_a[0, 1:-1][steady], fd[steady], atol=0.03)
+    # applied thrust ≈ the thrust that holds the trim (m·|a + g|), its rate small in steady flight
+    need = 0.85 * np.linalg.norm(lg.follower_a[0, -1] + [0.0, 0.0, 9.81])
+    assert lg.data[0, -1, L_THRUST_ACT] == pytest.approx(need, rel=0.05)
+    assert abs(lg.data[0, -1, L_THRUST_RATE]) < 1.0
+    assert np.abs(lg.data[0, -1, L_OMEGA : L_OMEGA + 3]).max() < 0.05
+
+
+@needs_rotorpy
+def test_both_backends_dock_on_the_ideal_scenario() -> None:
+    """paper_fig5_ideal: the same mission loop docks with the native and the rotorpy follower."""
+    from workbench.scenario import Scenario
+    from workbench.validate import run_values
+    from workbench.validation.harness import fly_missions
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch, rotorpy_flight
+
+    scenario = Scenario.load("paper_fig5_ideal").with_overrides(["mission.time_limit=12"])
+    native = fly_missions(scenario, [0])
+    peer = fly_missions(scenario, [0], flight=rotorpy_flight())
+    for batch in (native, peer):
+        assert batch.metrics[0]["docked"], batch.metrics[0]
+        assert batch.metrics[0]["miss_distance"] <= scenario.mission.r_dock
+        assert 5.0 < batch.metrics[0]["time_to_dock"] < 12.0
+    vals = run_values(peer)[0]
+    assert vals["tracking_rms"] is not None and vals["jerk_rms_flown"] > 0.0
+    # the loop really flew rotorpy: its log carries rotorpy-only columns the kernel leaves NaN
+    from workbench.mission.flight import L_THRUST_RATE
+
+    assert np.isfinite(peer.log.data[0, 5, L_THRUST_RATE]) and np.isnan(native.log.data[0, 5, L_THRUST_RATE])
+    assert isinstance(rotorpy_flight()(scenario, 2), RotorpyFlightBatch)
+
+
+def test_paired_interval() -> None:
+    """The paired t-interval against a hand computation (t₀.₉₇₅,₄ = 2.7764)."""
+    from workbench.validate import paired_stat
+
+    native = [1.0, 2.0, 3.0, None, 5.0, 4.0]
+    peer = [1.5, 2.1, 3.9, 2.0, 5.2, None]
+    s = paired_stat("x", "x", "m", native, peer)
+    d = np.array([0.5, 0.1, 0.9, 0.2])
+    assert s.n == 4 and s.diff_mean == pytest.approx(d.mean())
+    half = 3.1824463 * d.std(ddof=1) / 2.0  # t₀.₉₇₅ with 3 degrees of freedom
+    assert s.ci95 == pytest.approx((d.mean() - half, d.mean() + half))
+    assert s.native_mean == pytest.approx(3.0) and s.rotorpy_mean == pytest.approx(np.mean([1.5, 2.1, 3.9, 2.0, 5.2]))
+    assert paired_stat("x", "x", "m", [1.0], [2.0]).ci95 is None
+
+
+@needs_rotorpy
+def test_validate_command_json() -> None:
+    """`workbench validate --json` on one short seed: both sides' values and the difference."""
+    from workbench.cli import main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["validate", "paper_fig5_ideal", "--seeds", "1", "--json", "--quiet",
+                     "--set", "mission.time_limit=3"])
+    assert code == 0
+    res = json.loads(out.getvalue())
+    assert res["seeds"] == [0] and res["settings"]["gains"] == "workbench"
+    assert set(res["metrics"]) == {"docked", "collision", "time_to_dock", "tracking_rms", "contact_speed",
+                                   "peak_tilt_deg", "jerk_rms_flown"}
+    track = res["metrics"]["tracking_rms"]
+    assert track["n"] == 1 and track["diff_mean"] == pytest.approx(track["rotorpy"][0] - track["native"][0])
+    assert res["metrics"]["docked"]["native"] == [0.0]  # 3 s is too short to dock
+    assert res["status"] == {"native": ["time limit"], "rotorpy": ["time limit"]}
+
+
+# --- without rotorpy ------------------------------------------------------------------------
+
+HIDE = "import sys; sys.modules['rotorpy'] = None\n"
+
+
+def _python(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600)
+
+
+def test_missing_rotorpy_gives_one_clear_line() -> None:
+    """With rotorpy hidden: validate exits 2 with one line naming the install; the backend
+    raises RotorpyMissing; the bench section is skipped with a note; the rest still imports."""
+    code = HIDE + (
+        "from workbench.cli import main\n"
+        "sys.exit(main(['validate', 'default', '--seeds', '1']))\n"
+    )
+    res = _python(code)
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("workbench validate: error:") and "rotorpy" in lines[0]
+    assert "pip install 'workbench[rotorpy]'" in lines[0]
+    code = HIDE + (
+        "from workbench.validation.rotorpy_backend import RotorpyMissing, RotorpyFlightBatch, rotorpy_flight\n"
+        "from workbench.validation.trajectory import PlanTrajectory\n"
+        "from workbench.bench import bench_peer\n"
+        "for f in (lambda: RotorpyFlightBatch([0, 0, 1.0], [5, 0, 1.0], [1, 0, 0.0]), rotorpy_flight):\n"
+        "    try:\n"
+        "        f()\n"
+        "    except RotorpyMissing as e:\n"
+        "        print('missing:', e)\n"
+        "print(bench_peer(True))\n"
+    )
+    res = _python(code)
+    assert res.returncode == 0, res.stderr
+    out = res.stdout.splitlines()
+    assert sum(line.startswith("missing: ") and "pip install" in line for line in out) == 2
+    assert "skipped: rotorpy is not installed" in out[-1]
+
+
+def test_no_module_imports_rotorpy_at_import_time() -> None:
+    """Importing every module of the package leaves rotorpy unimported."""
+    code = (
+        "import importlib, pkgutil, sys, workbench\n"
+        "for m in pkgutil.walk_packages(workbench.__path__, 'workbench.'):\n"
+        "    importlib.import_module(m.name)\n"
+        "print(sorted(k for k in sys.modules if k.split('.')[0] == 'rotorpy'))\n"
+    )
+    res = _python(code)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "[]"

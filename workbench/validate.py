@@ -1,0 +1,317 @@
+"""`workbench validate`: fly the same seeds natively and on rotorpy, compare seed by seed.
+
+Each seed is one mission of the scenario (same leader, estimator, re-planning and
+selection; `workbench.validation.harness.fly_missions`) flown twice: with the workbench's
+compiled follower and with the follower on rotorpy
+(`workbench.validation.rotorpy_backend`).  Per metric the table gives both means and the
+paired difference rotorpy − native with a 95 % Student-t interval over the seeds that
+have the metric on both sides (``mean ± t₀.₉₇₅,ₙ₋₁ · s/√n``; a 0/1 metric such as
+*docked* is treated the same way, which at a handful of seeds is only a rough guide).
+
+Metrics (per run):
+
+* ``docked``: reached the docking radius (1/0).
+* ``collision``: reached it faster than `MAX_CONTACT_SPEED` (1/0).
+* ``time_to_dock`` (s), ``contact_speed`` (relative speed at contact, m/s),
+  ``peak_tilt_deg`` (deg): from the mission's metrics.
+* ``tracking_rms``: RMS of ``|x − x_ref|`` over the logged rows, m (the reference is the
+  plan in force at each row).
+* ``jerk_rms_flown``: RMS of the flown jerk, m/s³, as the change of the logged true
+  acceleration (a function of the state, so positions are never differentiated) between
+  consecutive log rows over the log period: the exact mean jerk over each period.  The
+  same estimator on both backends, because the closed form from body rates and thrust
+  rate depends on each simulator's own force model.
+
+When the mission metrics already carry ``tracking_rms``, ``contact_speed`` or
+``collision``, those values are used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from workbench.mission.runner import MissionBatch
+    from workbench.scenario import Scenario
+    from workbench.validation.rotorpy_backend import RotorpySettings
+
+MAX_CONTACT_SPEED = 0.5
+"""Relative speed at contact above which docking counts as a collision, m/s."""
+
+METRICS: tuple[tuple[str, str, str], ...] = (
+    ("docked", "docked", "share"),
+    ("collision", "collision", "share"),
+    ("time_to_dock", "time to dock", "s"),
+    ("tracking_rms", "tracking error RMS", "m"),
+    ("contact_speed", "contact speed", "m/s"),
+    ("peak_tilt_deg", "peak tilt", "deg"),
+    ("jerk_rms_flown", "flown jerk RMS", "m/s³"),
+)
+"""(key, label, unit) of every compared metric, in table order."""
+
+
+def run_values(batch: "MissionBatch", *, max_contact_speed: float = MAX_CONTACT_SPEED) -> list[dict[str, float | None]]:
+    """The compared metrics of every run of a mission batch (None where undefined).
+
+    Args:
+        batch: Missions flown by either backend.
+        max_contact_speed: Collision threshold, m/s.
+    """
+    log = batch.log
+    valid = log.valid
+    out: list[dict[str, float | None]] = []
+    for r, m in enumerate(batch.metrics):
+        rows = valid[r]
+        t = log.time[r, rows]
+        docked = bool(m["docked"])
+        contact = m.get("contact_speed")
+        values: dict[str, float | None] = {
+            "docked": 1.0 if docked else 0.0,
+            "time_to_dock": m.get("time_to_dock"),
+            "contact_speed": contact,
+            "peak_tilt_deg": m.get("peak_tilt_deg"),
+        }
+        if "collision" in m and m["collision"] is not None:
+            values["collision"] = 1.0 if m["collision"] else 0.0
+        else:
+            values["collision"] = 1.0 if docked and contact is not None and contact > max_contact_speed else 0.0
+        if m.get("tracking_rms") is not None:
+            values["tracking_rms"] = float(m["tracking_rms"])
+        else:
+            err = np.linalg.norm(log.follower_p[r, rows] - log.ref_p[r, rows], axis=1)
+            values["tracking_rms"] = float(np.sqrt(np.mean(err**2))) if err.size else None
+        acc = log.follower_a[r, rows]
+        if t.size >= 2:
+            jerk = np.diff(acc, axis=0) / np.diff(t)[:, None]
+            values["jerk_rms_flown"] = float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
+        else:
+            values["jerk_rms_flown"] = None
+        out.append(values)
+    return out
+
+
+@dataclass(frozen=True)
+class PairedStat:
+    """Both backends' means and the paired difference (rotorpy − native) of one metric.
+
+    Attributes:
+        key, label, unit: The metric.
+        native, rotorpy: Per-seed values (None where undefined).
+        native_mean, rotorpy_mean: Means over the seeds where each is defined.
+        n: Seeds with the metric on both sides.
+        diff_mean: Mean paired difference.
+        ci95: 95 % t-interval of the mean difference (None when n < 2).
+    """
+
+    key: str
+    label: str
+    unit: str
+    native: list[float | None]
+    rotorpy: list[float | None]
+    native_mean: float | None
+    rotorpy_mean: float | None
+    n: int
+    diff_mean: float | None
+    ci95: tuple[float, float] | None
+
+
+def _mean(xs: Sequence[float | None]) -> float | None:
+    vals = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.mean(vals)) if vals else None
+
+
+def paired_stat(key: str, label: str, unit: str, native: list[float | None], rotorpy: list[float | None]) -> PairedStat:
+    """Paired difference rotorpy − native with a 95 % Student-t interval over seeds."""
+    from scipy.stats import t as student_t
+
+    pairs = [(a, b) for a, b in zip(native, rotorpy)
+             if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)]
+    d = np.array([b - a for a, b in pairs], dtype=np.float64)
+    n = int(d.size)
+    mean = float(d.mean()) if n else None
+    ci: tuple[float, float] | None = None
+    if n >= 2:
+        half = float(student_t.ppf(0.975, n - 1) * d.std(ddof=1) / math.sqrt(n))
+        ci = (mean - half, mean + half)
+    return PairedStat(key, label, unit, list(native), list(rotorpy), _mean(native), _mean(rotorpy), n, mean, ci)
+
+
+@dataclass
+class ValidationResult:
+    """Everything `workbench validate` prints.
+
+    Attributes:
+        preset: The scenario's name.
+        seeds: The seeds flown.
+        settings: The rotorpy backend settings (as a dict).
+        stats: One `PairedStat` per metric of `METRICS`.
+        status: Per seed, how each backend's mission ended.
+        wall_s: Wall time of each backend, s.
+    """
+
+    preset: str
+    seeds: list[int]
+    settings: dict[str, Any]
+    stats: list[PairedStat]
+    status: dict[str, list[str]]
+    wall_s: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict (``workbench validate --json``)."""
+        return {
+            "preset": self.preset, "seeds": self.seeds, "settings": self.settings, "status": self.status,
+            "wall_s": self.wall_s, "interval": "95 % Student-t over seeds of the paired difference rotorpy - native",
+            "metrics": {s.key: {k: v for k, v in asdict(s).items() if k != "key"} for s in self.stats},
+        }
+
+
+def validate(
+    scenario: "Scenario",
+    seeds: Sequence[int] | np.ndarray,
+    *,
+    settings: "RotorpySettings | None" = None,
+    progress: bool = False,
+    stream: Any = None,
+) -> ValidationResult:
+    """Fly ``seeds`` of ``scenario`` natively and on rotorpy and compare them.
+
+    Args:
+        scenario: What to fly.
+        seeds: The seeds (each flown once per backend).
+        settings: The rotorpy backend's settings (default `RotorpySettings()`).
+        progress: Show a tqdm progress bar (rotorpy flies about 1–2 s of wall time per
+            simulated second here).
+        stream: Where the bar goes (default stderr).
+
+    Raises:
+        RotorpyMissing: rotorpy is not installed.
+    """
+    from workbench.validation.harness import fly_missions
+    from workbench.validation.rotorpy_backend import RotorpySettings, require_rotorpy, rotorpy_flight
+
+    require_rotorpy("the rotorpy cross-check")
+    settings = settings if settings is not None else RotorpySettings()
+    seeds = [int(s) for s in np.atleast_1d(np.asarray(seeds, dtype=np.int64))]
+    from workbench.mission.runner import END_NAMES
+
+    t0 = time.perf_counter()
+    native = fly_missions(scenario, seeds)
+    wall_native = time.perf_counter() - t0
+    native_vals = run_values(native)
+
+    factory = rotorpy_flight(settings)
+    rotorpy_vals: list[dict[str, float | None]] = []
+    rotorpy_status: list[str] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(seeds), desc=f"rotorpy {scenario.name or 'scenario'}", unit="flight",
+                   file=stream if stream is not None else sys.stderr,
+                   bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} [{elapsed}<{remaining}]")
+    t0 = time.perf_counter()
+    for i, seed in enumerate(seeds):
+        def tick(fraction: float, base: int = i) -> None:
+            if bar is not None:
+                bar.n = base + fraction
+                bar.refresh()
+
+        batch = fly_missions(scenario, [seed], flight=factory, progress=tick)
+        rotorpy_vals.extend(run_values(batch))
+        rotorpy_status.append(END_NAMES[int(batch.status[0])])
+        tick(1.0)
+    wall_rotorpy = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+
+    stats = [
+        paired_stat(key, label, unit, [v[key] for v in native_vals], [v[key] for v in rotorpy_vals])
+        for key, label, unit in METRICS
+    ]
+    return ValidationResult(
+        preset=scenario.name or "scenario", seeds=seeds, settings=asdict(settings), stats=stats,
+        status={"native": [END_NAMES[int(s)] for s in native.status], "rotorpy": rotorpy_status},
+        wall_s={"native": wall_native, "rotorpy": wall_rotorpy},
+    )
+
+
+def _num(x: float | None, unit: str) -> str:
+    if x is None:
+        return "-"
+    if unit == "share":
+        return f"{x * 100:.0f}%"
+    return f"{x:.3f}"
+
+
+def format_table(result: ValidationResult) -> str:
+    """The comparison as a plain-text table."""
+    head = ["metric", "unit", "native", "rotorpy", "rotorpy - native", "95% CI", "n"]
+    rows = []
+    for s in result.stats:
+        unit = "%" if s.unit == "share" else s.unit
+        diff = "-" if s.diff_mean is None else (
+            f"{s.diff_mean * 100:+.0f} pts" if s.unit == "share" else f"{s.diff_mean:+.3f}")
+        if s.ci95 is None:
+            ci = "-"
+        elif s.unit == "share":
+            ci = f"[{s.ci95[0] * 100:+.0f}, {s.ci95[1] * 100:+.0f}] pts"
+        else:
+            ci = f"[{s.ci95[0]:+.3f}, {s.ci95[1]:+.3f}]"
+        rows.append([s.label, unit, _num(s.native_mean, s.unit), _num(s.rotorpy_mean, s.unit), diff, ci, str(s.n)])
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
+    lines = [f"{result.preset}: {len(result.seeds)} seeds ({result.seeds[0]}..{result.seeds[-1]}), "
+             f"rotorpy gains {result.settings['gains']}, rotor aero {'on' if result.settings['rotor_aero'] else 'off'}"]
+    lines.append("  ".join(h.ljust(w) if i < 2 else h.rjust(w) for i, (h, w) in enumerate(zip(head, widths))))
+    for r in rows:
+        lines.append("  ".join(v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(r, widths))))
+    lines.append("paired difference per seed, 95 % Student-t interval over the n seeds defined on both sides; "
+                 f"wall time native {result.wall_s['native']:.1f} s, rotorpy {result.wall_s['rotorpy']:.1f} s")
+    ends = {k: ", ".join(f"{v.count(e)} {e}" for e in dict.fromkeys(v)) for k, v in result.status.items()}
+    lines.append(f"ends: native {ends['native']}; rotorpy {ends['rotorpy']}")
+    return "\n".join(lines)
+
+
+# --- command line -------------------------------------------------------------------
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``workbench validate`` on the CLI's subparsers."""
+    v = sub.add_parser("validate", help="fly the same seeds natively and on rotorpy; compare per metric")
+    v.add_argument("preset", help="a preset file or the name of a shipped preset")
+    v.add_argument("--seeds", type=int, default=5, help="number of seeded missions (seed, seed+1, ...; default 5)")
+    v.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a field")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.add_argument("--gains", choices=("workbench", "rotorpy"), default="workbench",
+                   help="SE3Control position gains: the workbench LQR's (default) or rotorpy's own")
+    v.add_argument("--no-rotor-aero", action="store_true",
+                   help="turn off rotorpy's rotor drag, induced inflow and translational lift (body drag stays)")
+    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.set_defaults(func=command)
+
+
+def command(args: argparse.Namespace) -> int:
+    """``workbench validate`` (errors are `WorkbenchError`s; the CLI prints them as one line)."""
+    from workbench.errors import ParameterError
+    from workbench.scenario import Scenario
+    from workbench.validation.rotorpy_backend import RotorpySettings, require_rotorpy
+
+    require_rotorpy("the rotorpy cross-check")
+    if args.seeds < 1:
+        raise ParameterError("--seeds", args.seeds, "an integer ≥ 1")
+    scenario = Scenario.load(args.preset).with_overrides(args.set)
+    seeds = np.arange(args.seeds, dtype=np.int64) + scenario.mission.seed
+    settings = RotorpySettings(gains=args.gains, rotor_aero=not args.no_rotor_aero)
+    result = validate(scenario, seeds, settings=settings, progress=not args.quiet)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        print(format_table(result))
+    return 0
