@@ -353,3 +353,19 @@ def test_no_module_imports_rotorpy_at_import_time() -> None:
     res = _python(code)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().splitlines()[-1] == "[]"
+
+
+@needs_rotorpy
+def test_reproduce_section_on_the_paper_presets() -> None:
+    """`workbench reproduce`'s cross-check: each paper preset flown on both backends, in the page."""
+    from workbench.reproduce import ROTORPY_PRESETS, _rotorpy_html, experiment_rotorpy
+
+    res = experiment_rotorpy(np.array([0]), overrides=["mission.time_limit=1.5"])
+    assert list(res) == list(ROTORPY_PRESETS)
+    for name, r in res.items():
+        assert r["preset"] == name and r["status"]["rotorpy"] == ["time limit"]
+        assert r["metrics"]["tracking_rms"]["n"] == 1
+    page = _rotorpy_html(res, None)
+    for name in ROTORPY_PRESETS:
+        assert f'data-key="rotorpy_{name}_tracking_rms"' in page
+    assert "not installed" in _rotorpy_html(None, "skipped: rotorpy is not installed (pip install rotorpy)")

@@ -395,10 +395,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.seeds < 1 or args.seeds > MAX_REPRODUCE_SEEDS:
         raise UsageError(f"--seeds = {clip(str(args.seeds))} is not allowed: must be an integer in "
                          f"[1, {MAX_REPRODUCE_SEEDS}]")
+    if args.rotorpy_seeds < 0 or args.rotorpy_seeds > MAX_REPRODUCE_SEEDS:
+        raise UsageError(f"--rotorpy-seeds = {clip(str(args.rotorpy_seeds))} is not allowed: must be an integer in "
+                         f"[0, {MAX_REPRODUCE_SEEDS}]")
     replaced = check_out_folder(args.out, overwrite=args.overwrite, marker="report.json")
     try:
         with progress_bar(1.0, label="reproducing the paper", enabled=not args.quiet) as bar:
-            result = reproduce(args.out, seeds=args.seeds, progress=lambda f, _what: bar(f))
+            result = reproduce(args.out, seeds=args.seeds, progress=lambda f, _what: bar(f),
+                               rotorpy_seeds=args.rotorpy_seeds)
     except OSError as exc:
         raise UsageError(f"cannot write the report to --out {args.out!r}: {exc.strerror or exc}") from None
     if replaced:
@@ -535,6 +539,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--seeds", type=int, default=10, help="seeds per statistical experiment (default 10)")
     rp.add_argument("--quiet", action="store_true", help="no progress bar")
     rp.add_argument("--overwrite", action="store_true", help="write into a non-empty --out, replacing same-named files")
+    rp.add_argument("--rotorpy-seeds", type=int, default=2, metavar="N",
+                    help="seeds of the cross-check on rotorpy, when installed (default 2; 0 skips it)")
     rp.set_defaults(func=_cmd_reproduce)
 
     from workbench.validate import add_parser as add_validate_parser

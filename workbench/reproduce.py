@@ -501,6 +501,64 @@ def experiment_literal() -> tuple[list[Row], dict[str, Any]]:
 # --- the report -----------------------------------------------------------------------
 
 
+ROTORPY_PRESETS = ("paper_fig5_ideal", "paper_fig7_replanning")
+"""The paper presets the rotorpy cross-check flies (ideal docking and re-planning)."""
+
+
+def experiment_rotorpy(
+    seeds: np.ndarray, *, presets: Sequence[str] = ROTORPY_PRESETS, overrides: Sequence[str] = ()
+) -> dict[str, Any]:
+    """The same missions with the follower on rotorpy (`workbench.validate`), per preset.
+
+    Args:
+        seeds: Seeds flown on both backends.
+        presets: Shipped presets to fly.
+        overrides: ``SECTION.KEY=VALUE`` overrides applied to every preset.
+
+    Returns:
+        ``{preset: validate JSON}`` (both sides' per-seed values, the paired differences
+        and their 95 % t-intervals).
+    """
+    from workbench.scenario import Scenario
+    from workbench.validate import validate
+
+    return {name: validate(Scenario.load(name).with_overrides(list(overrides)), seeds).to_json() for name in presets}
+
+
+def _rotorpy_html(results: dict[str, Any] | None, note: str | None) -> str:
+    """The cross-check section: per preset and metric, both backends and the paired difference."""
+    esc = html.escape
+    if not results:
+        return f'<section id="rotorpy"><h2>Cross-check on rotorpy</h2><p>{esc(note or "not run")}</p></section>'
+    body = []
+    for name, res in results.items():
+        for key, m in res["metrics"].items():
+            share = m["unit"] == "share"
+
+            def f(x: float | None) -> str:
+                return "–" if x is None else (f"{x * 100:.0f} %" if share else f"{x:.3g}")
+
+            ci = m["ci95"]
+            diff = "–" if m["diff_mean"] is None else f(m["diff_mean"])
+            interval = "–" if ci is None else f"[{f(ci[0])}, {f(ci[1])}]"
+            body.append(
+                f'<tr data-key="rotorpy_{esc(name)}_{esc(key)}"><td class="text">{esc(name)}</td>'
+                f'<td class="text">{esc(m["label"])} ({esc("%" if share else m["unit"])})</td>'
+                f"<td>{f(m['native_mean'])}</td><td>{f(m['rotorpy_mean'])}</td><td>{diff}</td>"
+                f"<td>{interval}</td><td>{m['n']}</td></tr>")
+    first = next(iter(results.values()))
+    return f"""<section id="rotorpy"><h2>Cross-check on rotorpy</h2>
+<p>The same missions (leader, estimator, re-planning, selection) with the follower flown by rotorpy's Multirotor
+(rotor aerodynamics on) and SE3Control instead of the workbench's model; seeds {esc(', '.join(str(s) for s in first['seeds']))}.
+Paired difference rotorpy − native per seed with a 95 % Student-t interval over the n seeds defined on both sides.
+Details of what is and is not matched: <code>workbench.validation.rotorpy_backend</code>.</p>
+<div class="table-wrap"><table id="rotorpy-table">
+<thead><tr><th class="text">preset</th><th class="text">metric</th><th>native</th><th>rotorpy</th><th>rotorpy − native</th><th>95 % interval</th><th>n</th></tr></thead>
+<tbody>
+{chr(10).join(body)}
+</tbody></table></div></section>"""
+
+
 def reproduce(
     out_dir: str | os.PathLike[str],
     *,
@@ -508,6 +566,7 @@ def reproduce(
     progress: Progress | None = None,
     browser_path: str | os.PathLike[str] | None = None,
     images: bool = True,
+    rotorpy_seeds: int = 0,
 ) -> ReproduceResult:
     """Run every paper experiment and write ``report.html``, ``report.json`` and ``figures/``.
 
@@ -518,6 +577,8 @@ def reproduce(
         progress: Called with (fraction done, what is running).
         browser_path: Chrome/Chromium for the PNG/SVG figures (see `workbench.export.find_browser`).
         images: Also write PNG and SVG of each figure.
+        rotorpy_seeds: Seeds of the cross-check on rotorpy (`experiment_rotorpy`; 0 skips
+            it, and so does a missing rotorpy, with a note in the report).
     """
     from workbench.errors import ParameterError
     from workbench.figures import figure_corner_jump, figure_scene3d, figure_snap, figure_weights, figure_xy
@@ -532,6 +593,8 @@ def reproduce(
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ParameterError("--seeds", seeds, "an integer ≥ 1")
+    if isinstance(rotorpy_seeds, bool) or not isinstance(rotorpy_seeds, int) or rotorpy_seeds < 0:
+        raise ParameterError("rotorpy_seeds", rotorpy_seeds, "an integer ≥ 0")
     t_start = time.perf_counter()
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
@@ -558,6 +621,17 @@ def reproduce(
     rows_8p, raw_8p = experiment_fig8_paired(paired_seeds)
     rows_6s, raw_6s = experiment_fig6_one_start()
     rows = rows8 + rows7 + rows6 + rows5 + rows3 + rows_l + rows_pvf + rows_8p + rows_6s
+    rotorpy_results: dict[str, Any] | None = None
+    rotorpy_note: str | None = "not run (rotorpy_seeds = 0)"
+    if rotorpy_seeds > 0:
+        from workbench.validation.rotorpy_backend import INSTALL_HINT, rotorpy_available
+
+        if rotorpy_available():
+            say(5.8 / steps, "cross-check on rotorpy")
+            rotorpy_results = experiment_rotorpy(np.arange(rotorpy_seeds, dtype=np.int64))
+            rotorpy_note = None
+        else:
+            rotorpy_note = f"skipped: rotorpy is not installed ({INSTALL_HINT})"
 
     say(6 / steps, "figures")
     literal_j = [c["j_literal"] for c in raw_l["cases"]]
@@ -602,12 +676,15 @@ def reproduce(
         "rows": [asdict(r) for r in rows],
         "experiments": {"fig8": raw8, "fig7": raw7, "fig6": raw6, "fig5": raw5, "fig3": raw3, "literal": raw_l,
                         "plan_vs_flight": raw_pvf, "fig8_paired": raw_8p, "fig6_one_start": raw_6s},
+        "rotorpy": rotorpy_results if rotorpy_results is not None else {"note": rotorpy_note},
         "figures": written,
         "image_error": image_error,
     }
     (out / "report.json").write_text(json.dumps(report, indent=1, default=_json_default, ensure_ascii=False),
                                      encoding="utf-8")
-    (out / "report.html").write_text(_report_html(rows, figs, meta, image_error), encoding="utf-8")
+    (out / "report.html").write_text(
+        _report_html(rows, figs, meta, image_error, extra=_rotorpy_html(rotorpy_results, rotorpy_note)),
+        encoding="utf-8")
     say(1.0, "done")
     return ReproduceResult(out_dir=out, rows=rows, figures=written, image_error=image_error, seconds=seconds)
 
@@ -628,7 +705,7 @@ def _fluid(fig: "go.Figure") -> "go.Figure":
 
 
 def _report_html(rows: list[Row], figs: dict[str, tuple[str, "go.Figure"]], meta: dict[str, Any],
-                 image_error: str | None) -> str:
+                 image_error: str | None, *, extra: str = "") -> str:
     """A self-contained page: plotly.js once, inline; the table; notes; the figures."""
     from plotly.offline import get_plotlyjs
 
@@ -683,6 +760,7 @@ cases (rows fig6_tf_paper_starts and fig6_tf_same_start above).</li>
 e^(±t/√2) family; solved per phase, the path is a sinh arc then a straight relative line. On the paper's own
 functional the corrected path's J* is lower than the paper-literal path's J (rows literal_cost_*).</li>
 </ul></section>
+{extra}
 <section><h2>Figures</h2><div class="figures">
 {fig_divs}
 </div></section>
