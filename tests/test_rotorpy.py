@@ -244,31 +244,61 @@ def test_straight_line_tracks_and_log_is_physical() -> None:
 
 
 @needs_rotorpy
+def test_rotorpy_jerk_is_the_rate_of_its_acceleration() -> None:
+    """The backend's jerk (its acceleration's derivative along rotorpy's own state
+    derivative) against rotorpy integrating 0.1 and 0.2 ms ahead with the same held command."""
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch
+
+    fb = RotorpyFlightBatch([0.0, 0.0, 5.0], [100.0, 0.0, 5.0], [0.0, 0.0, 0.0], follower_velocity=[2.0, 0.0, 0.0])
+    fb.set_follower_paths(straight_line_path(np.array([0.5, 0.3, 5.2]), np.array([2.5, 0.0, 0.0])))
+    fb.advance(60)  # into the transient: thrust and attitude are changing
+    s = fb._rp_state[0]
+    control = fb.controller.update(fb.time, s, fb._traj[0].update(fb.time))
+    w_cmd = np.clip(control["cmd_motor_speeds"], fb._w_min, fb._w_max)
+    acc, jerk = fb._accel_jerk(s, w_cmd)
+    assert np.linalg.norm(jerk) > 1.0
+    fb.vehicle.integrator_kwargs = {"method": "RK45", "rtol": 1e-12, "atol": 1e-12}
+    h = 1e-4
+
+    def acc_at(dt: float) -> np.ndarray:
+        ahead = fb.vehicle.step({k: v.copy() for k, v in s.items()}, control, dt)
+        return fb.vehicle.statedot(ahead, control, dt)["vdot"]
+
+    # second-order one-sided difference (the motors' 5 ms lag makes the first-order one too coarse)
+    fd = (-3.0 * acc + 4.0 * acc_at(h) - acc_at(2 * h)) / (2 * h)
+    np.testing.assert_allclose(fd, jerk, atol=0.005 * np.linalg.norm(jerk))
+    assert fb.jerk_rms[0] > 0.0
+
+
+@needs_rotorpy
 def test_both_backends_dock_on_the_ideal_scenario() -> None:
     """paper_fig5_ideal: the same mission loop docks with the native and the rotorpy follower."""
     from workbench.scenario import Scenario
     from workbench.validate import run_values
-    from workbench.validation.harness import fly_missions
+    from workbench.mission import run_missions
     from workbench.validation.rotorpy_backend import RotorpyFlightBatch, rotorpy_flight
 
     scenario = Scenario.load("paper_fig5_ideal").with_overrides(["mission.time_limit=12"])
-    native = fly_missions(scenario, [0])
-    peer = fly_missions(scenario, [0], flight=rotorpy_flight())
+    native = run_missions(scenario, [0])
+    peer = run_missions(scenario, [0], flight=rotorpy_flight())
     for batch in (native, peer):
         assert batch.metrics[0]["docked"], batch.metrics[0]
-        assert batch.metrics[0]["miss_distance"] <= scenario.mission.r_dock
+        assert batch.metrics[0]["closest_approach"] <= scenario.mission.r_dock
         assert 5.0 < batch.metrics[0]["time_to_dock"] < 12.0
     vals = run_values(peer)[0]
     assert vals["tracking_rms"] is not None and vals["jerk_rms_flown"] > 0.0
-    # the loop really flew rotorpy: its log carries rotorpy-only columns the kernel leaves NaN
+    # the loop really flew rotorpy: its rotors lag, so the applied thrust has a rate; the
+    # native follower has no motor lag (its thrust steps at each control update)
     from workbench.mission.flight import L_THRUST_RATE
 
-    assert np.isfinite(peer.log.data[0, 5, L_THRUST_RATE]) and np.isnan(native.log.data[0, 5, L_THRUST_RATE])
+    rate_p = peer.log.data[0, peer.log.valid[0], L_THRUST_RATE]
+    rate_n = native.log.data[0, native.log.valid[0], L_THRUST_RATE]
+    assert np.count_nonzero(rate_p) > 0.9 * rate_p.size and np.all(rate_n == 0.0)
     assert isinstance(rotorpy_flight()(scenario, 2), RotorpyFlightBatch)
 
 
 def test_paired_interval() -> None:
-    """The paired t-interval against a hand computation (t₀.₉₇₅,₄ = 2.7764)."""
+    """rotorpy − native over the seeds both have, with the t-interval (t₀.₉₇₅ with 3 dof = 3.1824)."""
     from workbench.validate import paired_stat
 
     native = [1.0, 2.0, 3.0, None, 5.0, 4.0]
@@ -276,10 +306,12 @@ def test_paired_interval() -> None:
     s = paired_stat("x", "x", "m", native, peer)
     d = np.array([0.5, 0.1, 0.9, 0.2])
     assert s.n == 4 and s.diff_mean == pytest.approx(d.mean())
-    half = 3.1824463 * d.std(ddof=1) / 2.0  # t₀.₉₇₅ with 3 degrees of freedom
+    half = 3.1824463 * d.std(ddof=1) / 2.0
     assert s.ci95 == pytest.approx((d.mean() - half, d.mean() + half))
-    assert s.native_mean == pytest.approx(3.0) and s.rotorpy_mean == pytest.approx(np.mean([1.5, 2.1, 3.9, 2.0, 5.2]))
-    assert paired_stat("x", "x", "m", [1.0], [2.0]).ci95 is None
+    assert s.native_mean == pytest.approx(2.75) and s.rotorpy_mean == pytest.approx(3.175)
+    assert s.native == native and s.rotorpy == peer
+    one = paired_stat("x", "x", "m", [1.0], [2.0])
+    assert one.ci95 is None and one.diff_mean == pytest.approx(1.0)
 
 
 @needs_rotorpy
@@ -323,7 +355,7 @@ def test_missing_rotorpy_gives_one_clear_line() -> None:
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith("workbench validate: error:") and "rotorpy" in lines[0]
-    assert "pip install 'workbench[rotorpy]'" in lines[0]
+    assert "pip install 'aerial-docking-workbench[rotorpy]'" in lines[0]
     code = HIDE + (
         "from workbench.validation.rotorpy_backend import RotorpyMissing, RotorpyFlightBatch, rotorpy_flight\n"
         "from workbench.validation.trajectory import PlanTrajectory\n"

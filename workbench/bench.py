@@ -296,7 +296,6 @@ def bench_peer(quick: bool) -> dict:
     """
     from workbench.mission import run_missions
     from workbench.scenario import Scenario
-    from workbench.validation.harness import fly_missions
     from workbench.validation.rotorpy_backend import INSTALL_HINT, rotorpy_available, rotorpy_flight
 
     if not rotorpy_available():
@@ -306,9 +305,9 @@ def bench_peer(quick: bool) -> dict:
     full = Scenario().with_overrides([f"mission.time_limit={flight_s:g}", "mission.r_dock=0.001"])
     native = _best_time(lambda: run_missions(full), 2 if quick else 5)
     factory = rotorpy_flight()
-    fly_missions(Scenario().with_overrides(["mission.time_limit=0.2"]), flight=factory)
+    run_missions(Scenario().with_overrides(["mission.time_limit=0.2"]), flight=factory)
     t = time.perf_counter()
-    peer = fly_missions(full, flight=factory)
+    peer = run_missions(full, flight=factory)
     rotorpy_s = time.perf_counter() - t
     flown = float(np.nanmax(peer.log.time[0]))
     return {

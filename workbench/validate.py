@@ -1,29 +1,20 @@
 """`workbench validate`: fly the same seeds natively and on rotorpy, compare seed by seed.
 
 Each seed is one mission of the scenario (same leader, estimator, re-planning and
-selection; `workbench.validation.harness.fly_missions`) flown twice: with the workbench's
-compiled follower and with the follower on rotorpy
-(`workbench.validation.rotorpy_backend`).  Per metric the table gives both means and the
-paired difference rotorpy − native with a 95 % Student-t interval over the seeds that
-have the metric on both sides (``mean ± t₀.₉₇₅,ₙ₋₁ · s/√n``; a 0/1 metric such as
-*docked* is treated the same way, which at a handful of seeds is only a rough guide).
+selection: `workbench.mission.run_missions`) flown twice, once with each flight stage:
+the workbench's compiled follower and the follower on rotorpy
+(`workbench.validation.rotorpy_backend.rotorpy_flight`).  Per metric the table gives
+both means and the paired difference rotorpy − native with a 95 % Student-t interval
+over the seeds that have the metric on both sides (`workbench.stats.paired`); a 0/1
+metric such as *docked* is treated the same way, which at a handful of seeds is only a
+rough guide.
 
-Metrics (per run):
-
-* ``docked``: reached the docking radius (1/0).
-* ``collision``: reached it faster than `MAX_CONTACT_SPEED` (1/0).
-* ``time_to_dock`` (s), ``contact_speed`` (relative speed at contact, m/s),
-  ``peak_tilt_deg`` (deg): from the mission's metrics.
-* ``tracking_rms``: RMS of ``|x − x_ref|`` over the logged rows, m (the reference is the
-  plan in force at each row).
-* ``jerk_rms_flown``: RMS of the flown jerk, m/s³, as the change of the logged true
-  acceleration (a function of the state, so positions are never differentiated) between
-  consecutive log rows over the log period: the exact mean jerk over each period.  The
-  same estimator on both backends, because the closed form from body rates and thrust
-  rate depends on each simulator's own force model.
-
-When the mission metrics already carry ``tracking_rms``, ``contact_speed`` or
-``collision``, those values are used.
+The metrics are the missions' own (`workbench.mission.metrics.run_metrics`):
+``docked`` and ``collision`` (the run reached the docking radius slower / faster than
+the scenario's contact-speed limit; 0/1), ``time_to_dock`` (s), ``tracking_rms``
+(``|x − x_ref|`` against the plan in force, m), ``contact_speed`` (m/s),
+``peak_tilt_deg`` (deg) and ``jerk_rms_flown`` (m/s³), the RMS of the exact jerk of each
+backend's own model over the flight.
 """
 
 from __future__ import annotations
@@ -43,9 +34,6 @@ if TYPE_CHECKING:
     from workbench.scenario import Scenario
     from workbench.validation.rotorpy_backend import RotorpySettings
 
-MAX_CONTACT_SPEED = 0.5
-"""Relative speed at contact above which docking counts as a collision, m/s."""
-
 METRICS: tuple[tuple[str, str, str], ...] = (
     ("docked", "docked", "share"),
     ("collision", "collision", "share"),
@@ -58,57 +46,36 @@ METRICS: tuple[tuple[str, str, str], ...] = (
 """(key, label, unit) of every compared metric, in table order."""
 
 
-def run_values(batch: "MissionBatch", *, max_contact_speed: float = MAX_CONTACT_SPEED) -> list[dict[str, float | None]]:
-    """The compared metrics of every run of a mission batch (None where undefined).
+def run_values(batch: "MissionBatch") -> list[dict[str, float | None]]:
+    """The compared metrics of every run of a mission batch (None where undefined)."""
+    from workbench.mission.metrics import END_COLLISION
 
-    Args:
-        batch: Missions flown by either backend.
-        max_contact_speed: Collision threshold, m/s.
-    """
-    log = batch.log
-    valid = log.valid
     out: list[dict[str, float | None]] = []
-    for r, m in enumerate(batch.metrics):
-        rows = valid[r]
-        t = log.time[r, rows]
-        docked = bool(m["docked"])
-        contact = m.get("contact_speed")
-        values: dict[str, float | None] = {
-            "docked": 1.0 if docked else 0.0,
-            "time_to_dock": m.get("time_to_dock"),
-            "contact_speed": contact,
-            "peak_tilt_deg": m.get("peak_tilt_deg"),
-        }
-        if "collision" in m and m["collision"] is not None:
-            values["collision"] = 1.0 if m["collision"] else 0.0
-        else:
-            values["collision"] = 1.0 if docked and contact is not None and contact > max_contact_speed else 0.0
-        if m.get("tracking_rms") is not None:
-            values["tracking_rms"] = float(m["tracking_rms"])
-        else:
-            err = np.linalg.norm(log.follower_p[r, rows] - log.ref_p[r, rows], axis=1)
-            values["tracking_rms"] = float(np.sqrt(np.mean(err**2))) if err.size else None
-        acc = log.follower_a[r, rows]
-        if t.size >= 2:
-            jerk = np.diff(acc, axis=0) / np.diff(t)[:, None]
-            values["jerk_rms_flown"] = float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
-        else:
-            values["jerk_rms_flown"] = None
+    for m in batch.metrics:
+        values: dict[str, float | None] = {}
+        for key, _, _ in METRICS:
+            if key == "collision":
+                values[key] = 1.0 if m["end"] == END_COLLISION else 0.0
+            elif key == "docked":
+                values[key] = 1.0 if m["docked"] else 0.0
+            else:
+                v = m.get(key)
+                values[key] = None if v is None or not math.isfinite(float(v)) else float(v)
         out.append(values)
     return out
 
 
 @dataclass(frozen=True)
 class PairedStat:
-    """Both backends' means and the paired difference (rotorpy − native) of one metric.
+    """Both backends' values of one metric and the paired difference rotorpy − native.
 
     Attributes:
         key, label, unit: The metric.
         native, rotorpy: Per-seed values (None where undefined).
-        native_mean, rotorpy_mean: Means over the seeds where each is defined.
+        native_mean, rotorpy_mean: Means over the seeds where both are defined.
         n: Seeds with the metric on both sides.
-        diff_mean: Mean paired difference.
-        ci95: 95 % t-interval of the mean difference (None when n < 2).
+        diff_mean: Mean paired difference (None without pairs).
+        ci95: Its 95 % Student-t interval (None for fewer than 2 pairs).
     """
 
     key: str
@@ -123,25 +90,14 @@ class PairedStat:
     ci95: tuple[float, float] | None
 
 
-def _mean(xs: Sequence[float | None]) -> float | None:
-    vals = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(np.mean(vals)) if vals else None
-
-
 def paired_stat(key: str, label: str, unit: str, native: list[float | None], rotorpy: list[float | None]) -> PairedStat:
-    """Paired difference rotorpy − native with a 95 % Student-t interval over seeds."""
-    from scipy.stats import t as student_t
+    """`workbench.stats.paired` of rotorpy − native, as a `PairedStat`."""
+    from workbench.stats import paired
 
-    pairs = [(a, b) for a, b in zip(native, rotorpy)
-             if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)]
-    d = np.array([b - a for a, b in pairs], dtype=np.float64)
-    n = int(d.size)
-    mean = float(d.mean()) if n else None
-    ci: tuple[float, float] | None = None
-    if n >= 2:
-        half = float(student_t.ppf(0.975, n - 1) * d.std(ddof=1) / math.sqrt(n))
-        ci = (mean - half, mean + half)
-    return PairedStat(key, label, unit, list(native), list(rotorpy), _mean(native), _mean(rotorpy), n, mean, ci)
+    d = paired(rotorpy, native).as_dict()
+    ci = None if d["ci95_low"] is None else (d["ci95_low"], d["ci95_high"])
+    return PairedStat(key, label, unit, list(native), list(rotorpy), d["mean_b"], d["mean_a"], int(d["n"]),
+                      d["diff"], ci)
 
 
 @dataclass
@@ -194,16 +150,14 @@ def validate(
     Raises:
         RotorpyMissing: rotorpy is not installed.
     """
-    from workbench.validation.harness import fly_missions
+    from workbench.mission.runner import END_NAMES, run_missions
     from workbench.validation.rotorpy_backend import RotorpySettings, require_rotorpy, rotorpy_flight
 
     require_rotorpy("the rotorpy cross-check")
     settings = settings if settings is not None else RotorpySettings()
     seeds = [int(s) for s in np.atleast_1d(np.asarray(seeds, dtype=np.int64))]
-    from workbench.mission.runner import END_NAMES
-
     t0 = time.perf_counter()
-    native = fly_missions(scenario, seeds)
+    native = run_missions(scenario, seeds)
     wall_native = time.perf_counter() - t0
     native_vals = run_values(native)
 
@@ -224,7 +178,7 @@ def validate(
                 bar.n = base + fraction
                 bar.refresh()
 
-        batch = fly_missions(scenario, [seed], flight=factory, progress=tick)
+        batch = run_missions(scenario, [seed], flight=factory, progress=tick)
         rotorpy_vals.extend(run_values(batch))
         rotorpy_status.append(END_NAMES[int(batch.status[0])])
         tick(1.0)

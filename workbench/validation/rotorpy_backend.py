@@ -1,12 +1,12 @@
 """The follower flown by rotorpy: a mission flight backend for an independent cross-check.
 
-`RotorpyFlightBatch` has `workbench.mission.flight.FlightBatch`'s public interface
-(``set_follower_paths``, ``advance`` → `FlightLog`, ``follower_state``, ``leader_state``,
-``active``, ``status``, ``dock_time``, ``dock_relvel``, ``min_distance``, ``log``,
-``stop``, ``time``, ``n_runs``), so the mission loop (estimator, re-planning, selection)
-runs unchanged with the follower's flight replaced: `rotorpy_flight` makes the
-``factory(scenario, n_runs)`` that `workbench.mission.runner.run_missions` takes as its
-flight stage.
+`RotorpyFlightBatch` is a `workbench.stages.FlightBackend` with
+`workbench.mission.flight.FlightBatch`'s public interface (``set_follower_paths``,
+``advance`` → `FlightLog`, ``follower_state``, ``leader_state``, ``active``, ``status``,
+``dock_time``, ``dock_relvel``, ``dock_relpos``, ``min_distance``, ``jerk_rms``, ``log``,
+``paths``, ``stop``, ``time``, ``step``, ``dt``, ``n_runs``), so the mission loop
+(estimator, re-planning, selection) runs unchanged with the follower's flight replaced:
+``run_missions(scenario, seeds, flight=rotorpy_flight())``.
 
 What flies:
 
@@ -40,17 +40,23 @@ Not matched (stated, not hidden):
 * **Geometry**: the workbench has no rotors; the arm length (0.17 m, Hummingbird) and
   the thrust/torque coefficients (``k_η``, ``k_m``) are rotorpy's and set the torque
   authority.
-* **Controller**: ``SE3Control`` runs at the physics rate (500 Hz) with its own gains
-  (position kp 6.5/6.5/15 1/s², kd 4/4/9 1/s, attitude 544 1/s² and 46.6 1/s,
-  inertia-normalised) instead of the workbench's 50 Hz LQR (xy ≈ 1.12 / 1.50) with an
-  attitude PID; it has no tilt limit and no thrust clamp (the motors saturate), and no
-  integral action.  ``gains="workbench"`` puts the LQR's per-axis gains into SE3's
-  position loop instead.  Because SE3 has no integral action, a drag-blind follower would
-  trail its reference by ≈ drag/(m kp) and never reach the docking radius; the follower
-  keeps the workbench follower's disturbance observer (`workbench.control.disturbance`,
-  ``bias_tau`` from the scenario, at the control rate) and feeds ``−d̂`` into SE3's
-  feed-forward acceleration, as the workbench's LQR does (``disturbance_observer=False``
-  flies plain SE3Control).
+* **Controller**: ``SE3Control`` (Lee et al.'s geometric controller) runs at the physics
+  rate (500 Hz) instead of the workbench's 50 Hz LQR + g_kin + 500 Hz attitude PID.  Its
+  position gains are by default the LQR's per-axis gains at the scenario's control period
+  (``gains="workbench"``: xy ≈ 1.12 1/s², 1.50 1/s), so both position loops have the same
+  bandwidth; its attitude loop is rotorpy's (544 1/s², 46.6 1/s, inertia-normalised), much
+  stiffer than Freyja's PID.  ``gains="rotorpy"`` keeps SE3Control's Hummingbird-tuned
+  position gains (kp 6.5/6.5/15, kd 4/4/9): with those, the order-1 plans' velocity step
+  at a plan's start (7.5 m/s at t = 0 on paper_fig5_ideal) saturates the motors and the
+  follower flips (tilt > 110°).  SE3Control has no tilt limit and no thrust clamp (only
+  the motors saturate, at ``rotor_speed_max``) and no integral action.  Without integral
+  action a drag-blind follower trails its reference by ≈ drag/(m kp) and never reaches
+  the docking radius, so the follower keeps the workbench follower's own outer-loop
+  additions: its disturbance observer (`workbench.control.disturbance`, ``bias_tau`` from
+  the scenario, updated at the control rate) and its drag feed-forward (``drag_model``),
+  both entering SE3Control through the flat output's acceleration as they enter the
+  workbench's LQR (``u = … + P̈ − d̂``).  ``disturbance_observer=False`` flies plain
+  SE3Control.
 * **Integration**: rotorpy's adaptive RK45 over each physics step vs the workbench's
   fixed-step RK4; control held over a step in both.
 * **Divergence**: besides the workbench's distance limit, a run whose speed exceeds
@@ -59,10 +65,14 @@ Not matched (stated, not hidden):
 The log fills every `FlightLog` column (`workbench.mission.flight` ``L_*``) with
 rotorpy's quantities: ``u`` is ``F_des/m − g ẑ`` (feed-forward minus ``d̂`` included),
 the commanded thrust is that of the clipped motor commands, the true acceleration is
-rotorpy's ``v̇`` at the row's instant (its full force model), and ``L_OMEGA``,
-``L_THRUST_ACT`` (``Σ k_η ω_i²``), ``L_THRUST_RATE`` (``Σ 2 k_η ω_i ω̇_i``) are filled too.
+rotorpy's ``v̇`` at the row's instant (its full force model), ``L_OMEGA`` the body rates,
+``L_THRUST_ACT`` the rotor thrust ``Σ k_η ω_i²`` and ``L_THRUST_RATE`` its rate
+``Σ 2 k_η ω_i ω̇_i``.  The jerk (``L_JERK`` and ``jerk_rms``, accumulated at every physics
+step as the native kernel does) is the derivative of rotorpy's acceleration along
+rotorpy's own state derivative, so it includes every aerodynamic term rotorpy models.
+Reaching the docking radius faster than ``max_contact_speed`` ends a run as a collision.
 
-rotorpy is an optional dependency (``pip install 'workbench[rotorpy]'``): this module
+rotorpy is an optional dependency (``pip install 'aerial-docking-workbench[rotorpy]'``): this module
 imports it only when a backend is built; `require_rotorpy` raises `RotorpyMissing` with
 a one-line message when it is not installed.
 """
@@ -93,6 +103,7 @@ from workbench.mission.flight import (
     L_FP,
     L_FQ,
     L_FV,
+    L_JERK,
     L_LP,
     L_LQ,
     L_LV,
@@ -111,6 +122,7 @@ from workbench.mission.flight import (
     LEADER,
     N_LOG,
     STATUS_ACTIVE,
+    STATUS_COLLISION,
     STATUS_DIVERGED,
     STATUS_DOCKED,
     STATUS_NONFINITE,
@@ -118,11 +130,12 @@ from workbench.mission.flight import (
     FlightLog,
 )
 from workbench.planning.reference import N_DERIV, PATH_SIZE, reference_at, straight_line_path
+from workbench.validation.trajectory import PlanTrajectory
 
 if TYPE_CHECKING:
     from workbench.scenario import Scenario
 
-INSTALL_HINT = "pip install 'workbench[rotorpy]' (or: pip install rotorpy)"
+INSTALL_HINT = "pip install 'aerial-docking-workbench[rotorpy]' (or: pip install rotorpy)"
 
 MAX_SPEED = 100.0
 """Speed beyond which a rotorpy run counts as diverged, m/s (rotorpy's OVER_SPEED)."""
@@ -305,6 +318,8 @@ class RotorpyFlightBatch:
         physics_dt: Physics (and SE3Control) step, s.
         control_every: Physics steps per control step (disturbance observer, log rows).
         r_dock: Docking radius, m.
+        max_contact_speed: Largest relative speed at the docking radius that counts as
+            docked, m/s; faster ends the run as `STATUS_COLLISION`.
         divergence_limit: Follower–docking-point distance that counts as diverged, m.
         log_every: Control steps per log row (0: no log).
         settings: How rotorpy's follower is built (`RotorpySettings`).
@@ -324,6 +339,7 @@ class RotorpyFlightBatch:
         physics_dt: float = 1.0 / 500.0,
         control_every: int = 10,
         r_dock: float = 0.15,
+        max_contact_speed: float = math.inf,
         divergence_limit: float = 1e3,
         log_every: int = 1,
         settings: RotorpySettings | None = None,
@@ -337,6 +353,9 @@ class RotorpyFlightBatch:
             raise ParameterError("control_every", control_every, "an integer >= 1")
         self.control_every = int(control_every)
         self.r_dock = require_positive_finite("r_dock", r_dock)
+        if not max_contact_speed > 0.0:
+            raise ParameterError("max_contact_speed", max_contact_speed, "a number > 0 (m/s), inf for any")
+        self.max_contact_speed = float(max_contact_speed)
         self.divergence_limit = require_positive_finite("divergence_limit", divergence_limit)
         if int(log_every) != log_every or log_every < 0:
             raise ParameterError("log_every", log_every, "an integer >= 0")
@@ -360,6 +379,7 @@ class RotorpyFlightBatch:
             k = axis_gains(lqr_gain(self.dt * self.control_every))
             self.controller.kp_pos = np.array(k[:, 0])
             self.controller.kd_pos = np.array(k[:, 1])
+        self._pack = rp.Multirotor._pack_state
         self._k_eta = float(self.quad_params["k_eta"])
         self._w_min = float(self.quad_params["rotor_speed_min"])
         self._w_max = float(self.quad_params["rotor_speed_max"])
@@ -369,12 +389,16 @@ class RotorpyFlightBatch:
             obs[P_BIAS_TAU] = 0.0
         self._observer_params = obs
         self._thrust_max = self.follower_params.thrust_max
-
-        from workbench.validation.trajectory import PlanTrajectory
+        # the drag the follower's controller believes in and feeds forward, N/(m/s)² (0: none)
+        self._drag_ff = self.follower_params.drag_feedforward
 
         self.state = np.zeros((r, 2, STATE_SIZE))
+        self.paths = np.zeros((r, 2, PATH_SIZE))
+        self.paths[:, FOLLOWER] = straight_line_path(fp, fv)
+        self.paths[:, LEADER] = straight_line_path(lp, lv)
         self._rp_state: list[dict[str, np.ndarray]] = []
-        self._traj: list[PlanTrajectory] = []
+        # until the first plan arrives each follower holds the line through its start
+        self._traj = [PlanTrajectory(self.paths[i, FOLLOWER]) for i in range(r)]
         trims: dict[bytes, dict[str, np.ndarray]] = {}
         for i in range(r):
             key = fv[i].tobytes()
@@ -387,8 +411,6 @@ class RotorpyFlightBatch:
             })
             self._sync(i)
             self.state[i, LEADER] = trim_state(self.leader_params, lp[i], lv[i])
-            # until the first plan arrives the follower holds the line through its start
-            self._traj.append(PlanTrajectory(straight_line_path(fp[i], fv[i])))
         self.ctrl = np.zeros((r, N_CTRL))
         self._acc_sum = np.zeros((r, 3))
         self._acc_n = np.zeros(r, dtype=np.int64)
@@ -398,12 +420,15 @@ class RotorpyFlightBatch:
         self.status = np.zeros(r, dtype=np.int64)
         self.dock_time = np.full(r, np.nan)
         self.dock_relvel = np.full((r, 3), np.nan)
-        d = np.linalg.norm(self.state[:, FOLLOWER, :3] - self.state[:, LEADER, :3] - self.docking_offset, axis=1)
+        self.dock_relpos = np.full((r, 3), np.nan)
+        self.closest_time = np.zeros(r)
+        self._jerk_sq = np.zeros(r)
+        self._flown = np.zeros(r)
+        rel = self.state[:, FOLLOWER, :3] - self.state[:, LEADER, :3] - self.docking_offset
+        d = np.linalg.norm(rel, axis=1)
         self.min_distance = d.copy()
-        at_start = d < self.r_dock
-        self.status[at_start] = STATUS_DOCKED
-        self.dock_time[at_start] = 0.0
-        self.dock_relvel[at_start] = self.state[at_start, FOLLOWER, 3:6] - self.state[at_start, LEADER, 3:6]
+        for i in np.flatnonzero(d < self.r_dock):
+            self._contact(i, 0.0, rel[i], self.state[i, FOLLOWER, 3:6] - self.state[i, LEADER, 3:6])
         self._log = np.full((r, 64, N_LOG), np.nan)
         self.n_logged = 0
 
@@ -420,7 +445,7 @@ class RotorpyFlightBatch:
             follower_velocity=np.array(fol.velocity), follower=follower_vehicle(scenario),
             leader=leader_vehicle(scenario), docking_offset=np.array(scenario.planner.docking_offset),
             physics_dt=1.0 / m.physics_rate, control_every=int(round(m.physics_rate / m.control_rate)),
-            r_dock=m.r_dock, settings=settings,
+            r_dock=m.r_dock, max_contact_speed=m.max_contact_speed, settings=settings,
         )
 
     # -- FlightBatch's interface -------------------------------------------------------
@@ -445,6 +470,11 @@ class RotorpyFlightBatch:
         return self.state[:, LEADER]
 
     @property
+    def jerk_rms(self) -> np.ndarray:
+        """(R,) RMS of the follower's jerk over its flight so far, m/s³ (see `_accel_jerk`)."""
+        return np.sqrt(self._jerk_sq / np.where(self._flown > 0.0, self._flown, np.nan))
+
+    @property
     def log(self) -> FlightLog:
         """Everything logged so far (views, (R, n_logged, N_LOG))."""
         return FlightLog(self._log[:, : self.n_logged])
@@ -454,12 +484,13 @@ class RotorpyFlightBatch:
         p = np.asarray(paths, dtype=np.float64)
         if p.shape[-1:] != (PATH_SIZE,) or p.ndim > 2 or np.isnan(p).any():
             raise ParameterError("paths", p.shape, f"(..., {PATH_SIZE}) rows without NaN")
+        if runs is None:
+            self.paths[:, FOLLOWER] = p
+        else:
+            self.paths[runs, FOLLOWER] = p
         idx = np.arange(self.n_runs) if runs is None else np.arange(self.n_runs)[runs]
-        rows = np.broadcast_to(p, (idx.size, PATH_SIZE)) if p.ndim == 1 else p
-        if rows.shape[0] != idx.size:
-            raise ParameterError("paths", p.shape, f"one row per selected run ({idx.size})")
-        for j, i in enumerate(idx):
-            self._traj[int(i)].set_path(rows[j])
+        for i in np.atleast_1d(idx):
+            self._traj[int(i)].set_path(self.paths[int(i), FOLLOWER])
 
     def stop(self, runs: np.ndarray) -> None:
         """Mark still-active runs as stopped (e.g. on a time limit)."""
@@ -499,6 +530,14 @@ class RotorpyFlightBatch:
         row[6:10] = (q[3], q[0], q[1], q[2])  # rotorpy [x, y, z, w] → workbench [w, x, y, z]
         row[10:13] = s["w"]
 
+    def _contact(self, i: int, t: float, rel_pos: np.ndarray, rel_vel: np.ndarray) -> None:
+        """Run ``i`` reached the docking radius at ``t``: docked, or a collision if too fast."""
+        self.dock_time[i] = t
+        self.dock_relpos[i] = rel_pos
+        self.dock_relvel[i] = rel_vel
+        fast = float(np.linalg.norm(rel_vel)) > self.max_contact_speed
+        self.status[i] = STATUS_COLLISION if fast else STATUS_DOCKED
+
     def _observer_step(self, i: int, v: np.ndarray) -> None:
         """Disturbance observer at a control step (the workbench follower's, unchanged)."""
         c = self.ctrl[i]
@@ -510,6 +549,22 @@ class RotorpyFlightBatch:
         self._acc_sum[i] = 0.0
         self._acc_n[i] = 0
 
+    def _accel_jerk(self, s: dict[str, np.ndarray], w_cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """rotorpy's acceleration and jerk of the follower now, with the rotor command held.
+
+        The jerk is the time derivative of rotorpy's own acceleration field along its own
+        state derivative (rotor speeds, attitude, body rates, velocity all move), taken by a
+        central difference with a 1 µs step: the instantaneous jerk of rotorpy's model,
+        whatever its aerodynamics, with no differentiation of logged samples.
+        """
+        veh = self.vehicle
+        x = self._pack(s)
+        xdot = veh._s_dot_fn(0.0, x, w_cmd)
+        h = 1e-6
+        up = veh._s_dot_fn(0.0, x + h * xdot, w_cmd)[3:6]
+        down = veh._s_dot_fn(0.0, x - h * xdot, w_cmd)[3:6]
+        return xdot[3:6], (up - down) / (2.0 * h)
+
     def _fly(self, i: int, n_steps: int, slot0: int) -> None:
         veh, ctl, traj = self.vehicle, self.controller, self._traj[i]
         s = self._rp_state[i]
@@ -519,32 +574,37 @@ class RotorpyFlightBatch:
         m = self.follower_params.mass
         gz = np.array([0.0, 0.0, GRAVITY])
         slot = slot0
-        ref = np.empty(3 * N_DERIV)
         for j in range(n_steps):
             k = self.step + j
             t = k * self.dt
-            is_ctrl = k % self.control_every == 0
-            if is_ctrl:
+            if k % self.control_every == 0:
                 self._observer_step(i, s["v"])
             flat = traj.update(t)
-            flat["x_ddot"] = flat["x_ddot"] - self._bias[i]
+            v = s["v"]
+            drag_ff = self._drag_ff * float(np.linalg.norm(v)) / m * v
+            flat["x_ddot"] = flat["x_ddot"] - self._bias[i] + drag_ff
             try:
                 control = ctl.update(t, s, flat)
             except (ValueError, FloatingPointError, ZeroDivisionError):
-                self._end(i, STATUS_NONFINITE)
+                self.status[i] = STATUS_NONFINITE
                 return
             f_des = control["cmd_acc"] * m
             fn = float(np.linalg.norm(f_des))
             f_ach = f_des * (self._thrust_max / fn) if fn > self._thrust_max else f_des
-            self._acc_sum[i] += f_ach / m - gz
+            # what the command achieves, less the drag the controller itself fed forward
+            self._acc_sum[i] += f_ach / m - gz - drag_ff
             self._acc_n[i] += 1
+            w_cmd = np.clip(control["cmd_motor_speeds"], self._w_min, self._w_max)
+            acc, jerk = self._accel_jerk(s, w_cmd)
+            self._jerk_sq[i] += float(jerk @ jerk) * self.dt
+            self._flown[i] += self.dt
             if self.log_period > 0 and k % self.log_period == 0:
-                self._write_row(lg[slot], i, t, s, control, flat, traj, ref, f_des)
+                self._write_row(lg[slot], i, t, s, traj, f_des, w_cmd, acc, jerk)
                 slot += 1
             try:
                 s = veh.step(s, control, self.dt)
             except (ValueError, FloatingPointError, ZeroDivisionError):
-                self._end(i, STATUS_NONFINITE)
+                self.status[i] = STATUS_NONFINITE
                 return
             self._rp_state[i] = s
             self._sync(i)
@@ -552,27 +612,24 @@ class RotorpyFlightBatch:
             lpos = lp0 + lv * t1
             self.state[i, LEADER, 0:3] = lpos
             self.state[i, LEADER, 3:6] = lv
-            d = float(np.linalg.norm(s["x"] - lpos - off))
+            rel = s["x"] - lpos - off
+            d = float(np.linalg.norm(rel))
             if d < self.min_distance[i]:
                 self.min_distance[i] = d
+                self.closest_time[i] = t1
             if d < self.r_dock:
-                self.status[i] = STATUS_DOCKED
-                self.dock_time[i] = t1
-                self.dock_relvel[i] = s["v"] - lv
+                self._contact(i, t1, rel, s["v"] - lv)
                 return
             if not d <= self.divergence_limit:
-                self._end(i, STATUS_DIVERGED if math.isfinite(d) else STATUS_NONFINITE)
+                self.status[i] = STATUS_DIVERGED if math.isfinite(d) else STATUS_NONFINITE
                 return
             if not (np.linalg.norm(s["v"]) <= MAX_SPEED and np.linalg.norm(s["w"]) <= MAX_BODY_RATE):
-                self._end(i, STATUS_DIVERGED if np.all(np.isfinite(s["v"])) else STATUS_NONFINITE)
+                self.status[i] = STATUS_DIVERGED if np.all(np.isfinite(s["v"])) else STATUS_NONFINITE
                 return
 
-    def _end(self, i: int, status: int) -> None:
-        self.status[i] = status
-
     def _write_row(
-        self, row: np.ndarray, i: int, t: float, s: dict, control: dict, flat: dict, traj: Any,
-        ref: np.ndarray, f_des: np.ndarray,
+        self, row: np.ndarray, i: int, t: float, s: dict, traj: PlanTrajectory, f_des: np.ndarray,
+        w_cmd: np.ndarray, acc: np.ndarray, jerk: np.ndarray,
     ) -> None:
         fs, ls = self.state[i, FOLLOWER], self.state[i, LEADER]
         row[L_FP : L_FP + 3] = fs[0:3]
@@ -581,6 +638,7 @@ class RotorpyFlightBatch:
         row[L_LP : L_LP + 3] = ls[0:3]
         row[L_LV : L_LV + 3] = ls[3:6]
         row[L_LQ : L_LQ + 4] = ls[6:10]
+        ref = np.empty(3 * N_DERIV)
         phase = reference_at(traj.rows[traj.plan_index(t)], t, ref)
         row[L_RP : L_RP + 3] = ref[0:3]
         row[L_RV : L_RV + 3] = ref[3:6]
@@ -588,13 +646,13 @@ class RotorpyFlightBatch:
         m = self.follower_params.mass
         row[L_U : L_U + 3] = f_des / m - np.array([0.0, 0.0, GRAVITY])
         row[L_BIAS : L_BIAS + 3] = self._bias[i]
-        w_cmd = np.clip(control["cmd_motor_speeds"], self._w_min, self._w_max)
         row[L_THRUST] = self._k_eta * float(np.sum(w_cmd**2))
         b3 = Rotation.from_quat(s["q"]).as_matrix()[:, 2]
         row[L_TILT] = _tilt(b3)
         fn = float(np.linalg.norm(f_des))
         row[L_TILT_CMD] = _tilt(f_des / fn) if fn > 0.0 else 0.0
-        row[L_FA : L_FA + 3] = self.vehicle.statedot(s, control, self.dt)["vdot"]
+        row[L_FA : L_FA + 3] = acc
+        row[L_JERK : L_JERK + 3] = jerk
         row[L_PHASE] = phase
         row[L_OMEGA : L_OMEGA + 3] = s["w"]
         w = s["rotor_speeds"]
