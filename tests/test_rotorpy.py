@@ -76,13 +76,39 @@ def modal_row() -> np.ndarray:
     return row
 
 
+def smooth_plan(order: int) -> np.ndarray:
+    """A plan of the smooth planner (orders 2, 3) through the planner stage; skips where absent."""
+    import importlib.util
+
+    if importlib.util.find_spec("workbench.planning.smooth") is None:
+        pytest.skip("the smooth planner (orders 2-3) is not in this tree")
+    from workbench.planning.planner import DockingPlanner, PlannerSettings
+
+    planner = DockingPlanner(PlannerSettings(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=1.0 if order == 2 else 0.0))
+    plan = planner.plan(np.array([[-2.0, -6.0, 9.0]]), np.array([[0.5, 0.2, 0.0]]), np.array([[0.1, 0.0, 0.0]]),
+                        np.array([[0.0, 0.0, 10.0]]), np.array([[4.0, 0.0, 0.0]]), approach="behind", t0=0.7)
+    assert plan.packed is not None
+    return plan.packed
+
+
+def rows_for(which: str) -> np.ndarray:
+    if which == "order1":
+        return order1_plans()
+    if which == "modal":
+        return modal_row()[None, :]
+    return smooth_plan(int(which[-1]))
+
+
+ROW_KINDS = ["order1", "modal", "order2", "order3"]
+
+
 # --- adapter ----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("which", ["order1", "modal"])
+@pytest.mark.parametrize("which", ROW_KINDS)
 def test_adapter_equals_closed_form(which: str) -> None:
     """update(t) returns exactly the evaluator's values of the plan in force, every key."""
-    rows = order1_plans() if which == "order1" else modal_row()[None, :]
+    rows = rows_for(which)
     times = np.concatenate([np.linspace(rows[0, 0], rows[0, 0] + 9.0, 301), [rows[0, 0] + rows[0, I_TI]]])
     traj = PlanTrajectory(rows)
     batch = traj.evaluate(times)
@@ -100,10 +126,10 @@ def test_adapter_equals_closed_form(which: str) -> None:
         assert traj.plan_index(1.299) == 0 and traj.plan_index(1.3) == 1
 
 
-@pytest.mark.parametrize("which", ["order1", "modal"])
+@pytest.mark.parametrize("which", ROW_KINDS)
 def test_adapter_derivatives_match_finite_differences(which: str) -> None:
     """Inside each phase every flat derivative is the time derivative of the one before it."""
-    row = order1_plans()[0] if which == "order1" else modal_row()
+    row = rows_for(which)[0]
     traj = PlanTrajectory(row)
     t0, t_i, t_f = row[0], row[I_TI], row[I_TF]
     h = 1e-5
