@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -21,14 +20,14 @@ import pytest
 from workbench.errors import ParameterError
 from workbench.planning import plan_interception
 from workbench.planning.reference import (
+    B_NMODES,
+    B_P0,
+    B_P1,
     I_TF,
     I_TI,
     PATH_SIZE,
     PHASE1,
     PHASE2,
-    B_NMODES,
-    B_P0,
-    B_P1,
     clear_row,
     evaluate_paths,
     set_mode,
@@ -299,9 +298,9 @@ def test_rotorpy_jerk_is_the_rate_of_its_acceleration() -> None:
 @needs_rotorpy
 def test_both_backends_dock_on_the_ideal_scenario() -> None:
     """paper_fig5_ideal: the same mission loop docks with the native and the rotorpy follower."""
+    from workbench.mission import run_missions
     from workbench.scenario import Scenario
     from workbench.validate import run_values
-    from workbench.mission import run_missions
     from workbench.validation.rotorpy_backend import RotorpyFlightBatch, rotorpy_flight
 
     scenario = Scenario.load("paper_fig5_ideal").with_overrides(["mission.time_limit=12"])
