@@ -426,3 +426,36 @@ def test_reproduce_section_on_the_paper_presets() -> None:
     for name in ROTORPY_PRESETS:
         assert f'data-key="rotorpy_{name}_tracking_rms"' in page
     assert "not installed" in _rotorpy_html(None, "skipped: rotorpy is not installed (pip install rotorpy)")
+
+
+def test_settings_reject_bad_values() -> None:
+    from workbench.validation.rotorpy_backend import RotorpySettings
+
+    with pytest.raises(ParameterError, match="gains"):
+        RotorpySettings(gains="fast")
+    with pytest.raises(ParameterError, match="attitude_gains"):
+        RotorpySettings(attitude_gains="stiff")
+    with pytest.raises(ParameterError, match="motor_tau"):
+        RotorpySettings(motor_tau=0.0)
+
+
+@needs_rotorpy
+def test_matched_parameters() -> None:
+    """Mass, inertia, thrust limit and body drag reach rotorpy; the gain sets are the ones named."""
+    from workbench.control import axis_gains, lqr_gain
+    from workbench.dynamics import VehicleParams
+    from workbench.validation.rotorpy_backend import RotorpyFlightBatch, RotorpySettings
+
+    veh = VehicleParams(drag_coefficient=0.25, thrust_to_weight=2.5)
+    fb = RotorpyFlightBatch([0, 0, 1.0], [5, 0, 1.0], [1, 0, 0.0], follower=veh,
+                            settings=RotorpySettings(attitude_gains="workbench", rotor_aero=False))
+    q = fb.quad_params
+    assert (q["mass"], q["Ixx"], q["Iyy"], q["Izz"]) == (0.85, 0.0136, 0.0136, 0.0136)
+    assert 4 * q["k_eta"] * q["rotor_speed_max"] ** 2 == pytest.approx(2.5 * 0.85 * 9.81)
+    assert q["c_Dx"] == q["c_Dy"] == q["c_Dz"] == 0.25 and q["k_d"] == q["k_h"] == q["k_z"] == 0.0
+    np.testing.assert_allclose(fb.controller.kp_pos, axis_gains(lqr_gain(0.02))[:, 0])
+    assert fb.controller.kp_att == pytest.approx(veh.att_kp / 0.0136)
+    # rotorpy's body drag at 3 m/s level flight is the workbench's k_d |v|² (rotor aero off)
+    s = dict(fb._rp_state[0], v=np.array([3.0, 0.0, 0.0]))
+    force_b, _ = fb.vehicle.compute_body_wrench(np.zeros(3), np.zeros(4), s["v"])
+    np.testing.assert_allclose(force_b, [-0.25 * 9.0, 0.0, 0.0], atol=1e-12)

@@ -222,7 +222,8 @@ def format_table(result: ValidationResult) -> str:
         rows.append([s.label, unit, _num(s.native_mean, s.unit), _num(s.rotorpy_mean, s.unit), diff, ci, str(s.n)])
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
     lines = [f"{result.preset}: {len(result.seeds)} seeds ({result.seeds[0]}..{result.seeds[-1]}), "
-             f"rotorpy gains {result.settings['gains']}, rotor aero {'on' if result.settings['rotor_aero'] else 'off'}"]
+             f"rotorpy position gains {result.settings['gains']}, attitude gains {result.settings['attitude_gains']}, "
+             f"rotor aero {'on' if result.settings['rotor_aero'] else 'off'}"]
     lines.append("  ".join(h.ljust(w) if i < 2 else h.rjust(w) for i, (h, w) in enumerate(zip(head, widths))))
     for r in rows:
         lines.append("  ".join(v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(r, widths))))
@@ -245,6 +246,8 @@ def add_parser(sub: Any) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--gains", choices=("workbench", "rotorpy"), default="workbench",
                    help="SE3Control position gains: the workbench LQR's (default) or rotorpy's own")
+    v.add_argument("--attitude-gains", choices=("rotorpy", "workbench"), default="rotorpy",
+                   help="SE3Control attitude gains: rotorpy's own (default) or the follower's PID P and D over inertia")
     v.add_argument("--no-rotor-aero", action="store_true",
                    help="turn off rotorpy's rotor drag, induced inflow and translational lift (body drag stays)")
     v.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -262,7 +265,7 @@ def command(args: argparse.Namespace) -> int:
         raise ParameterError("--seeds", args.seeds, "an integer ≥ 1")
     scenario = Scenario.load(args.preset).with_overrides(args.set)
     seeds = np.arange(args.seeds, dtype=np.int64) + scenario.mission.seed
-    settings = RotorpySettings(gains=args.gains, rotor_aero=not args.no_rotor_aero)
+    settings = RotorpySettings(gains=args.gains, attitude_gains=args.attitude_gains, rotor_aero=not args.no_rotor_aero)
     result = validate(scenario, seeds, settings=settings, progress=not args.quiet)
     if args.json:
         print(json.dumps(result.to_json()))

@@ -45,7 +45,9 @@ Not matched (stated, not hidden):
   position gains are by default the LQR's per-axis gains at the scenario's control period
   (``gains="workbench"``: xy ≈ 1.12 1/s², 1.50 1/s), so both position loops have the same
   bandwidth; its attitude loop is rotorpy's (544 1/s², 46.6 1/s, inertia-normalised), much
-  stiffer than Freyja's PID.  ``gains="rotorpy"`` keeps SE3Control's Hummingbird-tuned
+  stiffer than Freyja's PID (``attitude_gains="workbench"`` uses the PID's P and D gains
+  instead; with them the flown jerk drops to the native figure but arrivals are faster:
+  SE3Control has no integral term).  ``gains="rotorpy"`` keeps SE3Control's Hummingbird-tuned
   position gains (kp 6.5/6.5/15, kd 4/4/9): with those, the order-1 plans' velocity step
   at a plan's start (7.5 m/s at t = 0 on paper_fig5_ideal) saturates the motors and the
   follower flips (tilt > 110°).  SE3Control has no tilt limit and no thrust clamp (only
@@ -186,6 +188,10 @@ class RotorpySettings:
             coefficients (rotorpy's aerodynamics); False keeps only the matched body drag.
         gains: ``"rotorpy"`` (SE3Control's own position gains) or ``"workbench"`` (the
             LQR's per-axis gains at the scenario's control period).
+        attitude_gains: ``"rotorpy"`` (SE3Control's attitude gains, 544 1/s² and 46.6 1/s)
+            or ``"workbench"`` (the follower's roll/pitch PID P and D gains over its
+            inertia, ≈ 31 1/s² and 27 1/s: Freyja's attitude bandwidth, without its
+            integral term or derivative filter).
         disturbance_observer: Feed the follower's disturbance estimate ``−d̂`` forward
             (``bias_tau`` of the scenario; False: plain SE3Control).
         motor_tau: rotorpy's rotor-speed time constant, s (> 0), used when the scenario's
@@ -195,13 +201,15 @@ class RotorpySettings:
 
     rotor_aero: bool = True
     gains: str = "workbench"
+    attitude_gains: str = "rotorpy"
     disturbance_observer: bool = True
     motor_tau: float = 0.005
     arm_length: float = 0.17
 
     def __post_init__(self) -> None:
-        if self.gains not in GAIN_SETS:
-            raise ParameterError("gains", self.gains, " or ".join(repr(g) for g in GAIN_SETS))
+        for name in ("gains", "attitude_gains"):
+            if getattr(self, name) not in GAIN_SETS:
+                raise ParameterError(name, getattr(self, name), " or ".join(repr(g) for g in GAIN_SETS))
         object.__setattr__(self, "motor_tau", require_positive_finite("motor_tau", self.motor_tau))
         object.__setattr__(self, "arm_length", require_positive_finite("arm_length", self.arm_length))
         object.__setattr__(self, "rotor_aero", bool(self.rotor_aero))
@@ -379,6 +387,11 @@ class RotorpyFlightBatch:
             k = axis_gains(lqr_gain(self.dt * self.control_every))
             self.controller.kp_pos = np.array(k[:, 0])
             self.controller.kd_pos = np.array(k[:, 1])
+        if self.settings.attitude_gains == "workbench":
+            # SE3Control's moment is J (−kp e_R − kd ω): the PID's N·m gains over the inertia
+            j = float(np.mean(self.follower_params.inertia[:2]))
+            self.controller.kp_att = self.follower_params.att_kp / j
+            self.controller.kd_att = self.follower_params.att_kd / j
         self._pack = rp.Multirotor._pack_state
         self._k_eta = float(self.quad_params["k_eta"])
         self._w_min = float(self.quad_params["rotor_speed_min"])
