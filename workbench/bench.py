@@ -287,34 +287,58 @@ def bench_sweep(quick: bool) -> dict:
 
 
 def bench_peer(quick: bool) -> dict:
-    """Native vs rotorpy wall time for the same 20 s mission, measured in this one run.
+    """Native vs rotorpy wall time for the same 20 s flight, measured in this one run.
 
-    The workbench's figure is the best of a few repeats after warm-up (as ``mission_ms``);
-    rotorpy's is one flight (it takes tens of seconds), after a 0.2 s warm-up flight.  The
-    ratio is rotorpy's time over the workbench's.  Skipped with a note when rotorpy is not
-    installed.
+    Two figures, each rotorpy's wall time over the workbench's: the whole mission (the
+    default scenario flown 20 s with 1 Hz re-planning, both through `run_missions`, only the
+    flight stage differs) and the flight alone (the follower holding a 4 m/s line for 20 s
+    from trim, one `advance` call).  The workbench's times are the best of a few repeats
+    after warm-up; rotorpy's are one flight each (tens of seconds), after a short warm-up.
+    Skipped with a note when rotorpy is not installed.
     """
     from workbench.mission import run_missions
+    from workbench.mission.flight import FlightBatch
+    from workbench.planning.reference import straight_line_path
     from workbench.scenario import Scenario
-    from workbench.validation.rotorpy_backend import INSTALL_HINT, rotorpy_available, rotorpy_flight
+    from workbench.validation.rotorpy_backend import (
+        INSTALL_HINT,
+        RotorpyFlightBatch,
+        rotorpy_available,
+        rotorpy_flight,
+    )
 
     if not rotorpy_available():
         return {"peer_rotorpy_speedup": f"skipped: rotorpy is not installed ({INSTALL_HINT})"}
-    # the same full-length flight as mission_ms (a 1 mm docking radius keeps it flying 20 s)
     flight_s = 2.0 if quick else 20.0
-    full = Scenario().with_overrides([f"mission.time_limit={flight_s:g}", "mission.r_dock=0.001"])
+    steps = int(round(flight_s * 500))
+    # a 1 mm docking radius keeps the mission flying the whole time; re-plans stay at 1 Hz
+    full = Scenario().with_overrides(
+        [f"mission.time_limit={flight_s:g}", "mission.r_dock=0.001", "mission.replan_at_end=false"])
     native = _best_time(lambda: run_missions(full), 2 if quick else 5)
     factory = rotorpy_flight()
     run_missions(Scenario().with_overrides(["mission.time_limit=0.2"]), flight=factory)
     t = time.perf_counter()
-    peer = run_missions(full, flight=factory)
+    run_missions(full, flight=factory)
     rotorpy_s = time.perf_counter() - t
-    flown = float(np.nanmax(peer.log.time[0]))
+
+    start, velocity = np.array([0.0, 0.0, 10.0]), np.array([4.0, 0.0, 0.0])
+    line = straight_line_path(start, velocity)
+
+    def fly(cls: type, **kw: object) -> float:
+        fb = cls(start, start + 50.0, velocity, follower_velocity=velocity, **kw)
+        fb.set_follower_paths(line)
+        t0 = time.perf_counter()
+        fb.advance(steps)
+        return time.perf_counter() - t0
+
+    native_flight = min(fly(FlightBatch, leader_mode="kinematic") for _ in range(2 if quick else 5))
+    rotorpy_flight_s = fly(RotorpyFlightBatch)
     return {
         "peer_rotorpy_speedup": rotorpy_s / native,
         "peer_rotorpy_setup": {
-            "flight_s": flown, "native_ms": native * 1e3, "rotorpy_s": rotorpy_s,
-            "rotorpy_realtime": flown / rotorpy_s,
+            "flight_s": flight_s, "native_mission_ms": native * 1e3, "rotorpy_mission_s": rotorpy_s,
+            "flight_only_ratio": rotorpy_flight_s / native_flight, "native_flight_ms": native_flight * 1e3,
+            "rotorpy_flight_s": rotorpy_flight_s, "rotorpy_realtime": flight_s / rotorpy_flight_s,
         },
     }
 
