@@ -114,7 +114,7 @@ def test_adapter_equals_closed_form(which: str) -> None:
     for j, t in enumerate(times):
         flat = traj.update(t)
         in_force = rows[traj.plan_index(t)]
-        expect, _ = evaluate_paths(in_force, [t], n_deriv=5)
+        expect, _ = evaluate_paths(in_force, np.array([t]), n_deriv=5)
         for d, key in enumerate(FLAT_KEYS):
             assert flat[key].shape == (3,)
             np.testing.assert_array_equal(flat[key], expect[0, 0, d])
@@ -150,7 +150,7 @@ def test_adapter_rejects_bad_input() -> None:
     with pytest.raises(ParameterError, match="paths"):
         PlanTrajectory(np.zeros(5))
     with pytest.raises(ParameterError, match="path_times"):
-        PlanTrajectory(order1_plans(), [2.0, 1.0])
+        PlanTrajectory(order1_plans(), np.array([2.0, 1.0]))
     bad = straight_line_path(np.zeros(3), np.ones(3))
     bad[3] = np.nan
     with pytest.raises(ParameterError, match="paths"):
@@ -167,8 +167,10 @@ def test_plan_flies_in_rotorpys_own_environment() -> None:
     from rotorpy.world import World
 
     # a slow leader ahead: a gentle plan rotorpy's Hummingbird follows with its own gains
-    plan = plan_interception((0.0, 0.0, 1.0), np.array([[3.0, 1.0, 1.5]]), np.array([[0.5, 0.0, 0.0]]),
-                             w1=0.3, w2=0.3, r_s=1.0).packed[0]
+    packed = plan_interception((0.0, 0.0, 1.0), np.array([[3.0, 1.0, 1.5]]), np.array([[0.5, 0.0, 0.0]]),
+                               w1=0.3, w2=0.3, r_s=1.0).packed
+    assert packed is not None
+    plan = packed[0]
     traj = PlanTrajectory(plan)
     start = traj.update(0.0)
     x0 = {"x": start["x"], "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
@@ -291,7 +293,7 @@ def test_rotorpy_jerk_is_the_rate_of_its_acceleration() -> None:
 
     # second-order one-sided difference (the motors' 5 ms lag makes the first-order one too coarse)
     fd = (-3.0 * acc + 4.0 * acc_at(h) - acc_at(2 * h)) / (2 * h)
-    np.testing.assert_allclose(fd, jerk, atol=0.005 * np.linalg.norm(jerk))
+    np.testing.assert_allclose(fd, jerk, atol=0.005 * float(np.linalg.norm(jerk)))
     assert fb.jerk_rms[0] > 0.0
 
 
@@ -311,7 +313,8 @@ def test_both_backends_dock_on_the_ideal_scenario() -> None:
         assert batch.metrics[0]["closest_approach"] <= scenario.mission.r_dock
         assert 5.0 < batch.metrics[0]["time_to_dock"] < 12.0
     vals = run_values(peer)[0]
-    assert vals["tracking_rms"] is not None and vals["jerk_rms_flown"] > 0.0
+    jerk = vals["jerk_rms_flown"]
+    assert vals["tracking_rms"] is not None and jerk is not None and jerk > 0.0
     # the loop really flew rotorpy: its rotors lag, so the applied thrust has a rate; the
     # native follower has no motor lag (its thrust steps at each control update)
     from workbench.mission.flight import L_THRUST_RATE

@@ -525,6 +525,11 @@ def experiment_rotorpy(
     return {name: validate(Scenario.load(name).with_overrides(list(overrides)), seeds).to_json() for name in presets}
 
 
+def _rotorpy_cell(x: float | None, share: bool) -> str:
+    """One number of the cross-check table (a 0/1 metric as a percentage)."""
+    return "–" if x is None else (f"{x * 100:.0f} %" if share else f"{x:.3g}")
+
+
 def _rotorpy_html(results: dict[str, Any] | None, note: str | None) -> str:
     """The cross-check section: per preset and metric, both backends and the paired difference."""
     esc = html.escape
@@ -534,26 +539,24 @@ def _rotorpy_html(results: dict[str, Any] | None, note: str | None) -> str:
     for name, res in results.items():
         for key, m in res["metrics"].items():
             share = m["unit"] == "share"
-
-            def f(x: float | None) -> str:
-                return "–" if x is None else (f"{x * 100:.0f} %" if share else f"{x:.3g}")
-
             ci = m["ci95"]
-            diff = "–" if m["diff_mean"] is None else f(m["diff_mean"])
-            interval = "–" if ci is None else f"[{f(ci[0])}, {f(ci[1])}]"
+            diff = _rotorpy_cell(m["diff_mean"], share)
+            interval = "–" if ci is None else f"[{_rotorpy_cell(ci[0], share)}, {_rotorpy_cell(ci[1], share)}]"
             body.append(
                 f'<tr data-key="rotorpy_{esc(name)}_{esc(key)}"><td class="text">{esc(name)}</td>'
                 f'<td class="text">{esc(m["label"])} ({esc("%" if share else m["unit"])})</td>'
-                f"<td>{f(m['native_mean'])}</td><td>{f(m['rotorpy_mean'])}</td><td>{diff}</td>"
-                f"<td>{interval}</td><td>{m['n']}</td></tr>")
-    first = next(iter(results.values()))
+                f"<td>{_rotorpy_cell(m['native_mean'], share)}</td><td>{_rotorpy_cell(m['rotorpy_mean'], share)}</td>"
+                f"<td>{diff}</td><td>{interval}</td><td>{m['n']}</td></tr>")
+    seeds = ", ".join(str(s) for s in next(iter(results.values()))["seeds"])
+    head = ('<th class="text">preset</th><th class="text">metric</th><th>native</th><th>rotorpy</th>'
+            "<th>rotorpy − native</th><th>95 % interval</th><th>n</th>")
     return f"""<section id="rotorpy"><h2>Cross-check on rotorpy</h2>
-<p>The same missions (leader, estimator, re-planning, selection) with the follower flown by rotorpy's Multirotor
-(rotor aerodynamics on) and SE3Control instead of the workbench's model; seeds {esc(', '.join(str(s) for s in first['seeds']))}.
-Paired difference rotorpy − native per seed with a 95 % Student-t interval over the n seeds defined on both sides.
-Details of what is and is not matched: <code>workbench.validation.rotorpy_backend</code>.</p>
+<p>The same missions (leader, estimator, re-planning, selection) with the follower flown by rotorpy's
+Multirotor (rotor aerodynamics on) and SE3Control instead of the workbench's model; seeds {esc(seeds)}.
+Paired difference rotorpy − native per seed with a 95 % Student-t interval over the n seeds defined on
+both sides. What is and is not matched: <code>workbench.validation.rotorpy_backend</code>.</p>
 <div class="table-wrap"><table id="rotorpy-table">
-<thead><tr><th class="text">preset</th><th class="text">metric</th><th>native</th><th>rotorpy</th><th>rotorpy − native</th><th>95 % interval</th><th>n</th></tr></thead>
+<thead><tr>{head}</tr></thead>
 <tbody>
 {chr(10).join(body)}
 </tbody></table></div></section>"""

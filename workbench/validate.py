@@ -24,8 +24,9 @@ import json
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -94,10 +95,14 @@ def paired_stat(key: str, label: str, unit: str, native: list[float | None], rot
     """`workbench.stats.paired` of rotorpy − native, as a `PairedStat`."""
     from workbench.stats import paired
 
-    d = paired(rotorpy, native).as_dict()
-    ci = None if d["ci95_low"] is None else (d["ci95_low"], d["ci95_high"])
-    return PairedStat(key, label, unit, list(native), list(rotorpy), d["mean_b"], d["mean_a"], int(d["n"]),
-                      d["diff"], ci)
+    p = paired(rotorpy, native)
+
+    def opt(x: float) -> float | None:
+        return float(x) if math.isfinite(x) else None
+
+    lo, hi = opt(p.low), opt(p.high)
+    ci = (lo, hi) if lo is not None and hi is not None else None
+    return PairedStat(key, label, unit, list(native), list(rotorpy), opt(p.mean_b), opt(p.mean_a), p.n, opt(p.diff), ci)
 
 
 @dataclass

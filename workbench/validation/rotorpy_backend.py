@@ -88,6 +88,7 @@ from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from workbench import GRAVITY
@@ -131,7 +132,7 @@ from workbench.mission.flight import (
     STATUS_STOPPED,
     FlightLog,
 )
-from workbench.planning.reference import N_DERIV, PATH_SIZE, reference_at, straight_line_path
+from workbench.planning.reference import PATH_SIZE, reference_at, straight_line_path
 from workbench.validation.trajectory import PlanTrajectory
 
 if TYPE_CHECKING:
@@ -263,7 +264,9 @@ def _tilt(b3: np.ndarray) -> float:
     return math.atan2(math.hypot(b3[0], b3[1]), b3[2])
 
 
-def rotorpy_trim(vehicle: Any, velocity: np.ndarray, *, yaw: float = 0.0, iterations: int = 60) -> dict[str, np.ndarray]:
+def rotorpy_trim(
+    vehicle: Any, velocity: ArrayLike, *, yaw: float = 0.0, iterations: int = 60
+) -> dict[str, np.ndarray]:
     """Attitude and equal rotor speeds that hold ``velocity`` against gravity and rotorpy's aero.
 
     Fixed-point iteration on the thrust vector with rotorpy's own body wrench (parasitic
@@ -299,7 +302,7 @@ def rotorpy_trim(vehicle: Any, velocity: np.ndarray, *, yaw: float = 0.0, iterat
     return {"q": _quat_xyzw(r), "rotor_speeds": omega}
 
 
-def _per_run(name: str, value: Any, n_runs: int) -> np.ndarray:
+def _per_run(name: str, value: ArrayLike, n_runs: int) -> np.ndarray:
     a = np.asarray(value, dtype=np.float64)
     if a.shape == (3,):
         a = np.broadcast_to(a, (n_runs, 3))
@@ -335,15 +338,15 @@ class RotorpyFlightBatch:
 
     def __init__(
         self,
-        follower_position: np.ndarray,
-        leader_position: np.ndarray,
-        leader_velocity: np.ndarray,
+        follower_position: ArrayLike,
+        leader_position: ArrayLike,
+        leader_velocity: ArrayLike,
         *,
         n_runs: int = 1,
-        follower_velocity: np.ndarray | None = None,
+        follower_velocity: ArrayLike | None = None,
         follower: VehicleParams | None = None,
         leader: VehicleParams | None = None,
-        docking_offset: np.ndarray | None = None,
+        docking_offset: ArrayLike | None = None,
         physics_dt: float = 1.0 / 500.0,
         control_every: int = 10,
         r_dock: float = 0.15,
@@ -440,7 +443,7 @@ class RotorpyFlightBatch:
         rel = self.state[:, FOLLOWER, :3] - self.state[:, LEADER, :3] - self.docking_offset
         d = np.linalg.norm(rel, axis=1)
         self.min_distance = d.copy()
-        for i in np.flatnonzero(d < self.r_dock):
+        for i in map(int, np.flatnonzero(d < self.r_dock)):
             self._contact(i, 0.0, rel[i], self.state[i, FOLLOWER, 3:6] - self.state[i, LEADER, 3:6])
         self._log = np.full((r, 64, N_LOG), np.nan)
         self.n_logged = 0
@@ -492,23 +495,20 @@ class RotorpyFlightBatch:
         """Everything logged so far (views, (R, n_logged, N_LOG))."""
         return FlightLog(self._log[:, : self.n_logged])
 
-    def set_follower_paths(self, paths: np.ndarray, *, runs: np.ndarray | None = None) -> None:
+    def set_follower_paths(self, paths: ArrayLike, *, runs: ArrayLike | None = None) -> None:
         """Swap in the follower's packed path(s), as `FlightBatch.set_follower_paths`."""
         p = np.asarray(paths, dtype=np.float64)
         if p.shape[-1:] != (PATH_SIZE,) or p.ndim > 2 or np.isnan(p).any():
             raise ParameterError("paths", p.shape, f"(..., {PATH_SIZE}) rows without NaN")
-        if runs is None:
-            self.paths[:, FOLLOWER] = p
-        else:
-            self.paths[runs, FOLLOWER] = p
-        idx = np.arange(self.n_runs) if runs is None else np.arange(self.n_runs)[runs]
-        for i in np.atleast_1d(idx):
-            self._traj[int(i)].set_path(self.paths[int(i), FOLLOWER])
+        sel = np.arange(self.n_runs) if runs is None else np.arange(self.n_runs)[np.asarray(runs)]
+        self.paths[sel, FOLLOWER] = p
+        for i in map(int, np.atleast_1d(sel)):
+            self._traj[i].set_path(self.paths[i, FOLLOWER])
 
-    def stop(self, runs: np.ndarray) -> None:
+    def stop(self, runs: ArrayLike) -> None:
         """Mark still-active runs as stopped (e.g. on a time limit)."""
         sel = np.zeros(self.n_runs, dtype=bool)
-        sel[runs] = True
+        sel[np.asarray(runs)] = True
         self.status[sel & self.active] = STATUS_STOPPED
 
     def advance(self, n_steps: int) -> FlightLog:
@@ -651,7 +651,7 @@ class RotorpyFlightBatch:
         row[L_LP : L_LP + 3] = ls[0:3]
         row[L_LV : L_LV + 3] = ls[3:6]
         row[L_LQ : L_LQ + 4] = ls[6:10]
-        ref = np.empty(3 * N_DERIV)
+        ref = np.empty(9)  # position, velocity, acceleration
         phase = reference_at(traj.rows[traj.plan_index(t)], t, ref)
         row[L_RP : L_RP + 3] = ref[0:3]
         row[L_RV : L_RV + 3] = ref[3:6]

@@ -16,16 +16,20 @@ like any of rotorpy's own trajectories.  Yaw is held constant (the paper holds y
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from workbench.errors import ParameterError, require_finite
-from workbench.planning.reference import I_T0, N_DERIV, PATH_SIZE, evaluate_paths, reference_at
+from workbench.planning.reference import I_T0, PATH_SIZE, evaluate_paths, reference_at
 
 FLAT_KEYS = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
 """rotorpy's names of position and its first four derivatives, in order."""
+N_FLAT = len(FLAT_KEYS)
 
 
-def _check_rows(paths: np.ndarray) -> np.ndarray:
+def _check_rows(paths: ArrayLike) -> np.ndarray:
     rows = np.ascontiguousarray(np.atleast_2d(np.asarray(paths, dtype=np.float64)))
     if rows.ndim != 2 or rows.shape[1] != PATH_SIZE or rows.shape[0] == 0:
         raise ParameterError("paths", rows.shape, f"(PATH_SIZE,) or (P, PATH_SIZE) with P ≥ 1, PATH_SIZE = {PATH_SIZE}")
@@ -51,7 +55,7 @@ class PlanTrajectory:
         traj.update(3.2)["x_dot"]
     """
 
-    def __init__(self, paths: np.ndarray, path_times: np.ndarray | None = None, *, yaw: float = 0.0) -> None:
+    def __init__(self, paths: ArrayLike, path_times: ArrayLike | None = None, *, yaw: float = 0.0) -> None:
         self.rows = _check_rows(paths)
         if path_times is None:
             times = self.rows[:, I_T0].copy()
@@ -63,9 +67,9 @@ class PlanTrajectory:
             raise ParameterError("path_times", times.tolist(), "finite times in ascending order, s")
         self.path_times = times
         self.yaw = require_finite("yaw", yaw)
-        self._buf = np.empty(3 * N_DERIV)
+        self._buf = np.empty(3 * N_FLAT)  # reference_at fills as many derivatives as fit
 
-    def set_path(self, path: np.ndarray) -> None:
+    def set_path(self, path: ArrayLike) -> None:
         """Replace the schedule by one plan (in force from now on)."""
         self.rows = _check_rows(path)[:1].copy()
         self.path_times = self.rows[:, I_T0].copy()
@@ -75,7 +79,7 @@ class PlanTrajectory:
         i = int(np.searchsorted(self.path_times, t, side="right")) - 1
         return min(max(i, 0), self.rows.shape[0] - 1)
 
-    def update(self, t: float) -> dict[str, np.ndarray | float]:
+    def update(self, t: float) -> dict[str, Any]:
         """Flat outputs at time ``t`` (s), as rotorpy's trajectories return them.
 
         Returns:
@@ -84,13 +88,13 @@ class PlanTrajectory:
         """
         buf = self._buf
         reference_at(self.rows[self.plan_index(float(t))], float(t), buf)
-        out: dict[str, np.ndarray | float] = {k: buf[3 * j : 3 * j + 3].copy() for j, k in enumerate(FLAT_KEYS)}
+        out: dict[str, Any] = {k: buf[3 * j : 3 * j + 3].copy() for j, k in enumerate(FLAT_KEYS)}
         out["yaw"] = self.yaw
         out["yaw_dot"] = 0.0
         out["yaw_ddot"] = 0.0
         return out
 
-    def evaluate(self, times: np.ndarray) -> dict[str, np.ndarray]:
+    def evaluate(self, times: ArrayLike) -> dict[str, np.ndarray]:
         """Flat outputs at many times (vectorised `update`): each key (M, 3), yaw (M,).
 
         Args:
@@ -98,7 +102,7 @@ class PlanTrajectory:
         """
         tt = np.atleast_1d(np.asarray(times, dtype=np.float64))
         idx = np.clip(np.searchsorted(self.path_times, tt, side="right") - 1, 0, self.rows.shape[0] - 1)
-        values, _ = evaluate_paths(self.rows[idx], tt[:, None], n_deriv=N_DERIV)
+        values, _ = evaluate_paths(self.rows[idx], tt[:, None], n_deriv=N_FLAT)
         out = {k: values[:, 0, j, :] for j, k in enumerate(FLAT_KEYS)}
         out["yaw"] = np.full(tt.shape, self.yaw)
         out["yaw_dot"] = np.zeros(tt.shape)
