@@ -2,7 +2,8 @@
 
 The adapter needs no rotorpy; every test that flies rotorpy is skipped when it is not
 installed (CI installs the ``rotorpy`` extra).  rotorpy flies about 1–2 s of wall time per
-simulated second here, so the flights are kept short.
+simulated second here, so the flights are kept short, and the ones that take more than a
+few seconds (and the subprocess checks) are marked ``slow``.
 """
 
 from __future__ import annotations
@@ -157,6 +158,7 @@ def test_adapter_rejects_bad_input() -> None:
         PlanTrajectory(bad)
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_plan_flies_in_rotorpys_own_environment() -> None:
     """A rotorpy user hands a workbench plan to rotorpy's Environment as a trajectory."""
@@ -209,6 +211,7 @@ def test_trim_is_an_equilibrium_of_rotorpys_model() -> None:
     assert fb.log.data.shape[1] == 0 and fb.time == 0.0
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_hover_and_step_back_to_hover() -> None:
     """Hover holds to 1 µm; from 1 m off its hover point the follower is back within 4 cm
@@ -238,6 +241,7 @@ def test_hover_and_step_back_to_hover() -> None:
     assert fb.active.tolist() == [False, True] and fb.time == pytest.approx(7.0)
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_straight_line_tracks_and_log_is_physical() -> None:
     """A 3.2 m/s line: within 5 cm once the drag estimate has settled (t ≥ 5 s), 0.45 m at
@@ -297,6 +301,7 @@ def test_rotorpy_jerk_is_the_rate_of_its_acceleration() -> None:
     assert fb.jerk_rms[0] > 0.0
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_both_backends_dock_on_the_ideal_scenario() -> None:
     """paper_fig5_ideal: the same mission loop docks with the native and the rotorpy follower."""
@@ -342,6 +347,7 @@ def test_paired_interval() -> None:
     assert one.ci95 is None and one.diff_mean == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_validate_command_json() -> None:
     """`workbench validate --json` on one short seed: both sides' values and the difference."""
@@ -371,6 +377,7 @@ def _python(code: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_missing_rotorpy_gives_one_clear_line() -> None:
     """With rotorpy hidden: validate exits 2 with one line naming the install; the backend
     raises RotorpyMissing; the bench section is skipped with a note; the rest still imports."""
@@ -402,6 +409,7 @@ def test_missing_rotorpy_gives_one_clear_line() -> None:
     assert "skipped: rotorpy is not installed" in out[-1]
 
 
+@pytest.mark.slow
 def test_no_module_imports_rotorpy_at_import_time() -> None:
     """Importing every module of the package leaves rotorpy unimported."""
     code = (
@@ -415,6 +423,7 @@ def test_no_module_imports_rotorpy_at_import_time() -> None:
     assert res.stdout.strip().splitlines()[-1] == "[]"
 
 
+@pytest.mark.slow
 @needs_rotorpy
 def test_reproduce_section_on_the_paper_presets() -> None:
     """`workbench reproduce`'s cross-check: each paper preset flown on both backends, in the page."""
