@@ -436,7 +436,8 @@ def test_reproduce_section_on_the_paper_presets() -> None:
         assert r["metrics"]["tracking_rms"]["n"] == 1
     page = _rotorpy_html(res, None)
     for name in ROTORPY_PRESETS:
-        assert f'data-key="rotorpy_{name}_tracking_rms"' in page
+        assert f'data-rotorpy="{name}/tracking_rms"' in page
+    assert "data-key" not in page  # the report's own table parser reads data-key rows only
     assert "not installed" in _rotorpy_html(None, "skipped: rotorpy is not installed (pip install rotorpy)")
 
 

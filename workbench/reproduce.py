@@ -543,7 +543,7 @@ def _rotorpy_html(results: dict[str, Any] | None, note: str | None) -> str:
             diff = _rotorpy_cell(m["diff_mean"], share)
             interval = "–" if ci is None else f"[{_rotorpy_cell(ci[0], share)}, {_rotorpy_cell(ci[1], share)}]"
             body.append(
-                f'<tr data-key="rotorpy_{esc(name)}_{esc(key)}"><td class="text">{esc(name)}</td>'
+                f'<tr data-rotorpy="{esc(name)}/{esc(key)}"><td class="text">{esc(name)}</td>'
                 f'<td class="text">{esc(m["label"])} ({esc("%" if share else m["unit"])})</td>'
                 f"<td>{_rotorpy_cell(m['native_mean'], share)}</td><td>{_rotorpy_cell(m['rotorpy_mean'], share)}</td>"
                 f"<td>{diff}</td><td>{interval}</td><td>{m['n']}</td></tr>")
