@@ -472,3 +472,13 @@ def test_matched_parameters() -> None:
     s = dict(fb._rp_state[0], v=np.array([3.0, 0.0, 0.0]))
     force_b, _ = fb.vehicle.compute_body_wrench(np.zeros(3), np.zeros(4), s["v"])
     np.testing.assert_allclose(force_b, [-0.25 * 9.0, 0.0, 0.0], atol=1e-12)
+
+
+@needs_rotorpy
+def test_validate_rejects_bad_seed_counts(capsys: pytest.CaptureFixture[str]) -> None:
+    from workbench.cli import main
+
+    for bad in ("0", "-3"):
+        assert main(["validate", "default", "--seeds", bad, "--quiet"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--seeds" in err[0]

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -148,14 +147,15 @@ def validate(
         scenario: What to fly.
         seeds: The seeds (each flown once per backend).
         settings: The rotorpy backend's settings (default `RotorpySettings()`).
-        progress: Show a tqdm progress bar (rotorpy flies about 1–2 s of wall time per
-            simulated second here).
+        progress: Show a progress bar (`workbench.progress`: tqdm on a terminal; rotorpy
+            flies about 1–2 s of wall time per simulated second here).
         stream: Where the bar goes (default stderr).
 
     Raises:
         RotorpyMissing: rotorpy is not installed.
     """
     from workbench.mission.runner import END_NAMES, run_missions
+    from workbench.progress import progress_bar
     from workbench.validation.rotorpy_backend import RotorpySettings, require_rotorpy, rotorpy_flight
 
     require_rotorpy("the rotorpy cross-check")
@@ -169,27 +169,19 @@ def validate(
     factory = rotorpy_flight(settings)
     rotorpy_vals: list[dict[str, float | None]] = []
     rotorpy_status: list[str] = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(seeds), desc=f"rotorpy {scenario.name or 'scenario'}", unit="flight",
-                   file=stream if stream is not None else sys.stderr,
-                   bar_format="{l_bar}{bar}| {n:.1f}/{total_fmt} [{elapsed}<{remaining}]")
+    bar = progress_bar(len(seeds), label=f"rotorpy {scenario.name or 'scenario'}", unit="flights",
+                       enabled=progress, stream=stream)
     t0 = time.perf_counter()
-    for i, seed in enumerate(seeds):
-        def tick(fraction: float, base: int = i) -> None:
-            if bar is not None:
-                bar.n = base + fraction
-                bar.refresh()
+    with bar:
+        for i, seed in enumerate(seeds):
+            def tick(fraction: float, base: int = i) -> None:
+                bar.set(base + fraction)
 
-        batch = run_missions(scenario, [seed], flight=factory, progress=tick)
-        rotorpy_vals.extend(run_values(batch))
-        rotorpy_status.append(END_NAMES[int(batch.status[0])])
-        tick(1.0)
+            batch = run_missions(scenario, [seed], flight=factory, progress=tick)
+            rotorpy_vals.extend(run_values(batch))
+            rotorpy_status.append(END_NAMES[int(batch.status[0])])
+            tick(1.0)
     wall_rotorpy = time.perf_counter() - t0
-    if bar is not None:
-        bar.close()
 
     stats = [
         paired_stat(key, label, unit, [v[key] for v in native_vals], [v[key] for v in rotorpy_vals])
@@ -261,19 +253,17 @@ def add_parser(sub: Any) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """``workbench validate`` (errors are `WorkbenchError`s; the CLI prints them as one line)."""
-    from workbench.errors import ParameterError
+    from workbench.rng import seed_range
     from workbench.scenario import Scenario
     from workbench.validation.rotorpy_backend import RotorpySettings, require_rotorpy
 
     require_rotorpy("the rotorpy cross-check")
-    if args.seeds < 1:
-        raise ParameterError("--seeds", args.seeds, "an integer ≥ 1")
     scenario = Scenario.load(args.preset).with_overrides(args.set)
-    seeds = np.arange(args.seeds, dtype=np.int64) + scenario.mission.seed
+    seeds = seed_range(scenario.mission.seed, args.seeds)
     settings = RotorpySettings(gains=args.gains, attitude_gains=args.attitude_gains, rotor_aero=not args.no_rotor_aero)
     result = validate(scenario, seeds, settings=settings, progress=not args.quiet)
     if args.json:
-        print(json.dumps(result.to_json()))
+        print(json.dumps(result.to_json(), allow_nan=False))
     else:
         print(format_table(result))
     return 0
