@@ -107,11 +107,12 @@ def bench_mission(quick: bool) -> dict:
     from workbench.scenario import Scenario
 
     # a docking radius of 1 mm keeps the follower flying (riding the docking point) for
-    # the whole 20 s, so the figure is for a full-length flight
-    full = Scenario().with_overrides(["mission.time_limit=20", "mission.r_dock=0.001"])
+    # the whole 20 s, so the figure is for a full-length flight; re-planning strictly at
+    # 1 Hz (an order-1 plan that ends before contact would otherwise re-plan each control step)
+    full = Scenario().with_overrides(["mission.time_limit=20", "mission.r_dock=0.001", "mission.replan_at_end=false"])
     one = _best_time(lambda: run_missions(full), 2 if quick else 7)
     n = 32 if quick else 400
-    mc = Scenario().with_overrides(["mission.time_limit=20"])
+    mc = Scenario().with_overrides(["mission.time_limit=20", "mission.replan_at_end=false"])
     seeds = np.arange(n)
     batch = _best_time(lambda: run_missions(mc, seeds), 1 if quick else 2)
     # the shipped default scenario: the order-3 smooth planner with its limit-aware weight
