@@ -7,7 +7,6 @@ one-line errors (8), `workbench plan` (9) and the smaller items (10).
 from __future__ import annotations
 
 import json
-import math
 import resource
 import socket
 import subprocess
@@ -295,6 +294,7 @@ def test_progress_bar_draws_frames_only_on_a_terminal() -> None:
     import io
     import os
     import pty
+    import select
 
     from workbench.progress import ProgressBar
 
@@ -309,7 +309,8 @@ def test_progress_bar_draws_frames_only_on_a_terminal() -> None:
             for _ in range(10):
                 bar.update(1)
         tty.flush()
-        drawn = os.read(master, 65536).decode()
+        drawn = ""
+        while select.select([master], [], [], 0.5)[0]:  # everything the terminal was sent
+            drawn += os.read(master, 65536).decode()
     os.close(master)
     assert "\r" in drawn and "10/10" in drawn  # tqdm on a terminal
-    assert math.isfinite(1.0)
