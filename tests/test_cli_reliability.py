@@ -314,3 +314,17 @@ def test_progress_bar_draws_frames_only_on_a_terminal() -> None:
             drawn += os.read(master, 65536).decode()
     os.close(master)
     assert "\r" in drawn and "10/10" in drawn  # tqdm on a terminal
+
+
+def test_encode_png_round_trips_through_pillow() -> None:
+    import io
+
+    from PIL import Image
+
+    from workbench.app.server import encode_png
+
+    rng = np.random.default_rng(0)
+    rgb = rng.random((6, 7, 3))
+    rgba = rng.integers(0, 256, (5, 4, 4), dtype=np.uint8)
+    assert np.array_equal(np.array(Image.open(io.BytesIO(encode_png(rgb)))), np.round(rgb * 255).astype(np.uint8))
+    assert np.array_equal(np.array(Image.open(io.BytesIO(encode_png(rgba)))), rgba)

@@ -882,27 +882,12 @@ def plan_problem(batch: "MissionBatch", *, run: int = 0) -> str | None:
 
 
 def encode_png(image: np.ndarray) -> bytes:
-    """An RGB(A) image array (uint8 or floats in [0, 1]) as PNG bytes."""
+    """An RGB(A) image array (uint8 or floats in [0, 1]) as PNG bytes (Pillow)."""
+    from PIL import Image
+
     a = np.asarray(image)
     if a.dtype != np.uint8:
         a = np.clip(np.round(a * 255.0 if a.max(initial=0) <= 1.0 else a), 0, 255).astype(np.uint8)
-    try:
-        from PIL import Image
-    except ImportError:  # a minimal PNG writer: one IDAT, filter 0 on every row
-        import struct
-        import zlib
-
-        if a.ndim == 2:
-            a = a[:, :, None]
-        h, w, c = a.shape
-        kind = {1: 0, 3: 2, 4: 6}[c]
-        raw = np.concatenate([np.zeros((h, 1), np.uint8), a.reshape(h, w * c)], axis=1).tobytes()
-
-        def chunk(tag: bytes, body: bytes) -> bytes:
-            return struct.pack(">I", len(body)) + tag + body + struct.pack(">I", zlib.crc32(tag + body))
-
-        return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, kind, 0, 0, 0))
-                + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
     buf = io.BytesIO()
     Image.fromarray(a).save(buf, format="PNG")
     return buf.getvalue()
