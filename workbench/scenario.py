@@ -123,6 +123,13 @@ def _spec(default: Any, validator: tuple[Validator, str], doc: str) -> Any:
 
 # --- sections ----------------------------------------------------------------------------
 
+FOLLOWER_INERTIA_HZ = 0.35
+"""kg·m²·Hz.  The attitude PID has fixed gains and runs once per physics step, so a
+lighter vehicle needs a faster loop: it flips over at once below about
+``0.2–0.25 kg·m²·Hz / physics_rate`` (measured from 100 Hz to 10 kHz, independent of
+the mass); the scenario keeps a margin above that."""
+
+
 
 @dataclass(frozen=True)
 class LeaderSpec:
@@ -142,7 +149,8 @@ class FollowerSpec:
     start: tuple[float, float, float] = _spec((-2.0, -6.0, 9.0), _vec(), "start position, m")
     velocity: tuple[float, float, float] = _spec((0.0, 0.0, 0.0), _vec(bound=50), "start velocity, m/s")
     mass: float = _spec(0.85, _num(0.05, 100), "mass, kg")
-    inertia: float = _spec(0.0136, _num(1e-5, 100, lo_open=True), "moment of inertia per axis, kg·m²")
+    inertia: float = _spec(0.0136, _num(1e-5, 100, lo_open=True), "moment of inertia per axis, kg·m² (and "
+                           f"≥ {FOLLOWER_INERTIA_HZ:g} kg·m²·Hz / mission.physics_rate, so the attitude loop holds it)")
     k_d: float = _spec(0.1, _num(0.0, 10), "body drag coefficient, N/(m/s)²")
     max_speed: float = _spec(10.0, _num(0.1, 100), "speed limit, m/s")
     max_tilt_deg: float = _spec(35.0, _num(1.0, 80.0), "tilt limit, degrees")
@@ -218,13 +226,6 @@ class MissionSpec:
         0.5, _num(0.0, 100.0, lo_open=True), "largest relative speed at the docking radius that counts as docked; "
         "faster is a collision, m/s")
     seed: int = _spec(0, _num(0, 2**63 - 1, integer=True), "random seed")
-
-
-FOLLOWER_INERTIA_HZ = 0.35
-"""kg·m²·Hz.  The attitude PID has fixed gains and runs once per physics step, so a
-lighter vehicle needs a faster loop: it flips over at once below about
-``0.2–0.25 kg·m²·Hz / physics_rate`` (measured from 100 Hz to 10 kHz, independent of
-the mass); the scenario keeps a margin above that."""
 
 
 _SECTIONS: dict[str, type] = {
