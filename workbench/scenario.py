@@ -130,7 +130,6 @@ lighter vehicle needs a faster loop: it flips over at once below about
 the mass); the scenario keeps a margin above that."""
 
 
-
 @dataclass(frozen=True)
 class LeaderSpec:
     """The leader multirotor: a straight line at constant velocity."""
