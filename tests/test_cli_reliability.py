@@ -7,7 +7,6 @@ one-line errors (8), `workbench plan` (9) and the smaller items (10).
 from __future__ import annotations
 
 import json
-import math
 import resource
 import socket
 import subprocess
@@ -295,6 +294,7 @@ def test_progress_bar_draws_frames_only_on_a_terminal() -> None:
     import io
     import os
     import pty
+    import select
 
     from workbench.progress import ProgressBar
 
@@ -309,7 +309,22 @@ def test_progress_bar_draws_frames_only_on_a_terminal() -> None:
             for _ in range(10):
                 bar.update(1)
         tty.flush()
-        drawn = os.read(master, 65536).decode()
+        drawn = ""
+        while select.select([master], [], [], 0.5)[0]:  # everything the terminal was sent
+            drawn += os.read(master, 65536).decode()
     os.close(master)
     assert "\r" in drawn and "10/10" in drawn  # tqdm on a terminal
-    assert math.isfinite(1.0)
+
+
+def test_encode_png_round_trips_through_pillow() -> None:
+    import io
+
+    from PIL import Image
+
+    from workbench.app.server import encode_png
+
+    rng = np.random.default_rng(0)
+    rgb = rng.random((6, 7, 3))
+    rgba = rng.integers(0, 256, (5, 4, 4), dtype=np.uint8)
+    assert np.array_equal(np.array(Image.open(io.BytesIO(encode_png(rgb)))), np.round(rgb * 255).astype(np.uint8))
+    assert np.array_equal(np.array(Image.open(io.BytesIO(encode_png(rgba)))), rgba)
