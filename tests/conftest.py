@@ -8,11 +8,18 @@ missions, or derive the planner symbolically.
 
 from __future__ import annotations
 
+import signal
 from collections.abc import Callable
 
 import pytest
 
 from workbench._net import free_port as _free_port
+
+# A shell's background job starts with SIGINT ignored, and an ignored signal stays ignored
+# across exec: the Ctrl-C tests' subprocesses would never see the interrupt a user's
+# terminal delivers.  A handled signal resets to the default in every child instead.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 SLOW_MODULES = frozenset({"test_app.py", "test_export.py", "test_reproduce.py", "test_sweep.py", "test_symbolic.py"})
 

@@ -334,8 +334,6 @@ def test_serve_command_prints_the_url_warns_on_public_host_and_stops_on_ctrl_c(
     proc = subprocess.Popen(
         [sys.executable, "-m", "workbench.cli", "serve", "--host", "0.0.0.0", "--port", str(port)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-        # a shell's background job inherits SIGINT ignored; the user's terminal delivers it
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         assert proc.stdout is not None
