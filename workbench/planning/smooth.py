@@ -65,6 +65,7 @@ from workbench.errors import ParameterError, require_finite, require_nonneg_fini
 from workbench.planning.interception import (
     _APPROACH_BEHIND,
     _APPROACH_LOS,
+    _APPROACH_VECTOR,
     FEASIBLE,
     INFEASIBILITY_NAMES,
     INFEASIBLE_ACCEL,
@@ -337,6 +338,9 @@ def _taylor_centres(rho: float) -> np.ndarray:
 # derivative in the phase duration, and the map from end states to mode amplitudes
 _W_M, _W_MD, _W_MDD, _W_BINV = 0, 1, 2, 3
 _MAX_SAMPLES = 129
+_SAMPLES_PER_RHO_T = 2.0
+_MIN_SAMPLES = 6
+"""Feasibility samples per phase: ``2 ρT + 6`` (ρ the fastest mode), at most 129."""
 _START_MARGIN = 0.05
 """Coarse local minima within 5 % of the best coarse cell are refined on the fine grid
 (the coarse spacing alone can misorder two basins by a few per cent)."""
@@ -1866,9 +1870,11 @@ def _plan_kernel(
             else:
                 ok_input = False  # "behind" is undefined for a hovering leader
         else:
+            # normalised here, one hypothesis at a time, so a batch gives the bits of single calls
             ai = i * a_stride
+            nrm = math.sqrt(approach_vec[ai, 0] ** 2 + approach_vec[ai, 1] ** 2 + approach_vec[ai, 2] ** 2)
             for k in range(3):
-                d[k] = approach_vec[ai, k]
+                d[k] = approach_vec[ai, k] / nrm
         inside = phase2_only[i]
         two = not inside
         for k in range(3):
@@ -2117,9 +2123,9 @@ def _plan_kernel(
                 peaks[q] = 0.0
             rho = RHO[lev]
             if two:
-                ns = min(max(int(1.5 * rho * T1) + 6, 6), _MAX_SAMPLES)
+                ns = min(int(_SAMPLES_PER_RHO_T * rho * T1) + _MIN_SAMPLES, _MAX_SAMPLES)
                 _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef, vals)
-            ns = min(max(int(1.5 * rho * T2) + 6, 6), _MAX_SAMPLES)
+            ns = min(int(_SAMPLES_PER_RHO_T * rho * T2) + _MIN_SAMPLES, _MAX_SAMPLES)
             _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, coef, vals)
             flags = FEASIBLE
             if peaks[0] > vmax:
@@ -2522,11 +2528,17 @@ def plan_smooth(
         f, fv, fa = (np.ascontiguousarray(np.broadcast_to(x, (n, 3))) for x in (f, fv, fa))
     stride = 1 if f.shape[0] == n and n > 1 else 0
     mode, vec = _approach(approach, n)
+    if mode == _APPROACH_VECTOR:
+        # only pre-scaled (the kernel normalises): a norm over (N, 3) and over (3,) may round differently
+        raw = np.asarray(approach, dtype=np.float64)
+        raw = raw[None, :] if raw.ndim == 1 else raw
+        vec = np.ascontiguousarray(raw / np.abs(raw).max(axis=1, keepdims=True))
     a_stride = 1 if vec.shape[0] == n and n > 1 else 0
     lim = (limits or FollowerLimits()).as_array()
     t0 = require_finite("t0", t0)
     if phase2_only is None:
-        sep = np.linalg.norm(f - (lp + off), axis=1) if n else np.zeros(0)
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd hypotheses end as invalid in the kernel
+            sep = np.linalg.norm(f - (lp + off), axis=1) if n else np.zeros(0)
         inside = np.ascontiguousarray(np.broadcast_to(sep <= r_s, (n,)))
     else:
         inside = np.ascontiguousarray(_rows("phase2_only", phase2_only, n).astype(bool))
