@@ -574,3 +574,49 @@ def test_the_plan_offers_the_order_1_interface() -> None:
     assert bare.packed is None and np.array_equal(bare.summary[0], smooth.summary[0])
     with pytest.raises(ValueError, match="paths=False"):
         bare.evaluate([0.0])
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def test_plan_command_smooth_json(capsys: pytest.CaptureFixture[str]) -> None:
+    from workbench.cli import main
+
+    args = ["plan", "--follower", "0,0,0", "--leader", "6,-6,1", "--leader-velocity", "4,0,0", "--json"]
+    assert main(args + ["--order", "3", "--c2", "0", "--c3", "0.2"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["order"] == 3 and report["status"] == "ok"
+    assert abs(report["t_i"] - 3.3328) <= 5e-5 and abs(report["t_f"] - 5.2917) <= 5e-5
+    assert report["infeasible"] == ["InfeasibleTilt"] and not report["feasible"]
+    direct = plan_smooth((0.0, 0.0, 0.0), np.array([[6.0, -6.0, 1.0]]), np.array([[4.0, 0.0, 0.0]]), w1=1.5, w2=1.8,
+                         r_s=1.5, order=3, c2=0.0, c3=0.2)
+    assert report["cost"] == float(direct.cost[0])  # the full functional
+    assert np.allclose(report["dock_point"], [6.0 + 4.0 * report["t_f"], -6.0, 1.0])
+    # follower state and closing speed reach the planner; the LOS is taken at the plan's start
+    extra = ["--order", "2", "--c2", "0.3", "--contact-speed", "0.4", "--follower-velocity", "1,2,0",
+             "--follower-accel", "0,0,5"]
+    assert main(args + extra) == 0
+    report = json.loads(capsys.readouterr().out)
+    d_hat = np.array([6.0, -6.0, 1.0]) / np.linalg.norm([6.0, -6.0, 1.0])
+    assert np.allclose(report["contact_velocity"], 0.4 * d_hat, atol=1e-9)
+    direct = plan_smooth((0.0, 0.0, 0.0), np.array([[6.0, -6.0, 1.0]]), np.array([[4.0, 0.0, 0.0]]), w1=1.5, w2=1.8,
+                         r_s=1.5, order=2, c2=0.3, contact_speed=0.4, follower_velocity=(1.0, 2.0, 0.0))
+    assert report["t_f"] == float(direct.t_f[0])
+    # order 1 keeps its report (and now sees the follower's velocity in its start jump)
+    assert main(args + ["--follower-velocity", "1,2,0"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert "paper" in one and "order" not in one
+
+
+def test_plan_command_smooth_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    from workbench.cli import main
+
+    args = ["plan", "--follower", "0,0,0", "--leader", "6,-6,1", "--leader-velocity", "4,0,0"]
+    assert main(args + ["--order", "2", "--c2", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "c2 = 0.0" in err[0]
+    with pytest.raises(SystemExit) as stop:
+        main(args + ["--order", "4"])
+    assert stop.value.code == 2
+    assert main(args + ["--order", "3"]) == 0
+    assert "order" in capsys.readouterr().out

@@ -151,7 +151,8 @@ def smooth_plan_report(args: argparse.Namespace) -> dict[str, Any]:
         return {"status": plan.status_name(0), "order": int(args.order)}
     t_i, t_f = float(plan.t_i[0]), float(plan.t_f[0])
     at = plan.evaluate([t_i, t_f])[0]
-    vel_f = plan.evaluate([t_f], order=1)[0, 0] - args.leader_velocity
+    # the relative velocity at contact (at t_f itself the path already rides with the leader)
+    vel_f = plan.evaluate([t_f * (1.0 - 1e-12)], order=1)[0, 0] - args.leader_velocity
     return {
         "status": plan.status_name(0),
         "order": int(args.order),
