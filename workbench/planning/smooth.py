@@ -126,9 +126,6 @@ _GRID_T = np.geomspace(0.03, 100.0, 121)
 alone).  The coarse scan uses every `_COARSE_STEP`-th duration (ratio 1.31)."""
 _GRID_T.setflags(write=False)
 _COARSE_STEP = 4
-"""Coarse spacing in ``T2`` (fine steps); ``T1`` uses `_COARSE_STEP_1` (ratio 1.145),
-finer because a phase 1 that is about to end has a narrow basin."""
-_COARSE_STEP_1 = 2
 _TAYLOR_TERMS = 12
 """Terms of each Taylor expansion of a phase's matrices."""
 _TAYLOR_REACH = 0.1
@@ -1410,7 +1407,7 @@ def _keep_lowest(val: float, t1: float, t2: float, n_have: int, cand_T: np.ndarr
 @njit(cache=True)
 def _cold_starts(
     two: bool, svec: np.ndarray, nsym: int, tab2: np.ndarray, tab1: np.ndarray, grid: np.ndarray,
-    w1: float, w2: float, order_c: np.ndarray, cells: np.ndarray, stamp: np.ndarray, stamp_id: int,
+    w1: float, w2: float, lbc: np.ndarray, fidx: np.ndarray, tabc: np.ndarray, cv: np.ndarray, fv: np.ndarray,
     win: np.ndarray, win_J: np.ndarray, cand_T: np.ndarray, cand_J: np.ndarray, t_arrive: float,
     m1_arrive: np.ndarray, p2tab: np.ndarray, m: int, r_s: float, work_p: np.ndarray,
 ) -> int:
@@ -1422,9 +1419,10 @@ def _cold_starts(
     cells within `_WIN_MARGIN` of the best and the coarse local minima within
     `_START_MARGIN`, and the fine local minima within `_FINE_MARGIN` of the best fine
     cell.  ``t_arrive`` (> 0 when the follower's motion reaches the safety point within
-    `_ARRIVE_MAX`) adds one start at that ``T1`` with the best tabled ``T2``: a phase 1
-    that is about to end has a basin narrower than any grid.  Returns the number of
-    starts written to ``cand_T`` (sorted by tabled cost).
+    `_ARRIVE_MAX`) adds up to two starts at that ``T1``: a phase 1 that is about to end has
+    a basin narrower than any grid.  Returns the number of starts written to ``cand_T``.
+
+    ``cv`` (coarse, (nc, nc)) and ``fv`` (per window, (windows, 2c+1, 2c+1)) are work arrays.
     """
     nf = grid.shape[0]
     n_cand = 0
@@ -1432,97 +1430,110 @@ def _cold_starts(
         best = math.inf
         for a in range(nf):
             jv = w2 * grid[a] + _dot(tab1[a], svec, nsym)
-            cells[a] = jv
+            fv[0, 0, a] = jv
             if jv < best:
                 best = jv
         for a in range(nf):
-            jv = cells[a]
-            if jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or cells[a - 1] >= jv) and (a == nf - 1 or cells[a + 1] >= jv):
+            jv = fv[0, 0, a]
+            if (jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or fv[0, 0, a - 1] >= jv)
+                    and (a == nf - 1 or fv[0, 0, a + 1] >= jv)):
                 n_cand = _keep_lowest(jv, 0.0, grid[a], n_cand, cand_T, cand_J)
         return n_cand
-    c1 = _COARSE_STEP_1
-    c2 = _COARSE_STEP
-    nc2 = (nf - 1) // c2 + 1
+    cs = _COARSE_STEP
+    nc = cv.shape[0]
+    for r in range(nc):
+        for c in range(nc):
+            cv[r, c] = math.inf
     best = math.inf
-    n_seen = 0
-    for q in range(order_c.shape[0]):
-        idx = order_c[q]
-        a = (idx // nc2) * c1
-        b = (idx % nc2) * c2
-        lb = w1 * grid[a] + w2 * grid[b]
+    # the coarse cells come in order of their lower bound, their table rows contiguous
+    for q in range(lbc.shape[0]):
+        lb = lbc[q]
         if lb >= best + _START_MARGIN * abs(best):
             break  # every later cell costs at least its time terms
-        f = a * nf + b
-        jv = lb + _dot(tab2[f], svec, nsym)
-        cells[f] = jv
-        stamp[f] = stamp_id
-        n_seen += 1
+        jv = lb + _dot(tabc[q], svec, nsym)
+        f = fidx[q]
+        cv[(f // nf) // cs, (f % nf) // cs] = jv
         if jv < best:
             best = jv
     # refinement windows: coarse cells close to the best, and coarse local minima
     n_win = 0
-    for q in range(n_seen):
-        idx = order_c[q]
-        a = (idx // nc2) * c1
-        b = (idx % nc2) * c2
-        jv = cells[a * nf + b]
-        if jv > best + _START_MARGIN * abs(best):
-            continue
-        take = jv <= best + _WIN_MARGIN * abs(best)
-        if not take:
-            take = True
-            for da in range(-c1, c1 + 1, c1):
-                for db in range(-c2, c2 + 1, c2):
-                    aa = a + da
-                    bb = b + db
-                    if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
-                        continue
-                    nb = aa * nf + bb
-                    if stamp[nb] == stamp_id and cells[nb] < jv:
-                        take = False
-        if take:
-            n_win = _keep_lowest(jv, float(a), float(b), n_win, win, win_J)
-    # fine scan of the windows (±1 coarse cell)
+    for r in range(nc):
+        for c in range(nc):
+            jv = cv[r, c]
+            if not (jv <= best + _START_MARGIN * abs(best)):
+                continue
+            take = jv <= best + _WIN_MARGIN * abs(best)
+            if not take:
+                take = True
+                for rr in range(max(r - 1, 0), min(r + 2, nc)):
+                    for cc in range(max(c - 1, 0), min(c + 2, nc)):
+                        if cv[rr, cc] < jv:
+                            take = False
+            if take:
+                n_win = _keep_lowest(jv, float(r * cs), float(c * cs), n_win, win, win_J)
+    # fine scan of each window (±1 coarse cell), then its local minima close to the best
     best_f = math.inf
-    for r in range(n_win):
-        a0 = int(win[r, 0])
-        b0 = int(win[r, 1])
-        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
-            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
-                f = a * nf + b
-                if stamp[f] != stamp_id:
-                    cells[f] = w1 * grid[a] + w2 * grid[b] + _dot(tab2[f], svec, nsym)
-                    stamp[f] = stamp_id
-                if cells[f] < best_f:
-                    best_f = cells[f]
-    # fine local minima (among evaluated fine cells) close to the best
-    for r in range(n_win):
-        a0 = int(win[r, 0])
-        b0 = int(win[r, 1])
-        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
-            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
-                f = a * nf + b
-                jv = cells[f]
-                if jv > best_f + _FINE_MARGIN * abs(best_f):
+    bf1 = 0.0
+    bf2 = 0.0
+    wsz = fv.shape[1]
+    for k in range(n_win):
+        a0 = int(win[k, 0]) - cs
+        b0 = int(win[k, 1]) - cs
+        for i in range(wsz):
+            a = a0 + i
+            for j in range(wsz):
+                b = b0 + j
+                if a < 0 or b < 0 or a >= nf or b >= nf:
+                    fv[k, i, j] = math.inf
+                    continue
+                jv = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
+                fv[k, i, j] = jv
+                if jv < best_f:
+                    best_f = jv
+                    bf1 = grid[a]
+                    bf2 = grid[b]
+    for k in range(n_win):
+        a0 = int(win[k, 0]) - cs
+        b0 = int(win[k, 1]) - cs
+        for i in range(wsz):
+            for j in range(wsz):
+                jv = fv[k, i, j]
+                if not (jv <= best_f + _FINE_MARGIN * abs(best_f)):
                     continue
                 is_min = True
-                for da in range(-1, 2):
-                    for db in range(-1, 2):
-                        aa = a + da
-                        bb = b + db
-                        if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
+                for di in range(-1, 2):
+                    for dj in range(-1, 2):
+                        if di == 0 and dj == 0:
                             continue
-                        nb = aa * nf + bb
+                        ii = i + di
+                        jj = j + dj
+                        a = a0 + ii
+                        b = b0 + jj
+                        if a < 0 or b < 0 or a >= nf or b >= nf:
+                            continue
+                        if 0 <= ii < wsz and 0 <= jj < wsz:
+                            v = fv[k, ii, jj]
+                        else:  # beyond the window: the table has it
+                            v = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
                         # strict on one side so a plateau yields one minimum
-                        if stamp[nb] == stamp_id and (cells[nb] < jv or (cells[nb] == jv and nb < f)):
+                        if v < jv or (v == jv and (di < 0 or (di == 0 and dj < 0))):
                             is_min = False
                 if is_min:
+                    t1 = grid[a0 + i]
+                    t2 = grid[b0 + j]
                     dup = False
                     for q in range(n_cand):
-                        if cand_T[q, 0] == grid[a] and cand_T[q, 1] == grid[b]:
+                        if cand_T[q, 0] == t1 and cand_T[q, 1] == t2:
                             dup = True
                     if not dup:
-                        n_cand = _keep_lowest(jv, grid[a], grid[b], n_cand, cand_T, cand_J)
+                        n_cand = _keep_lowest(jv, t1, t2, n_cand, cand_T, cand_J)
+    # the best fine cell always starts a run (its minimum may lie beyond every window)
+    have = False
+    for q in range(n_cand):
+        if cand_T[q, 0] == bf1 and cand_T[q, 1] == bf2:
+            have = True
+    if not have and math.isfinite(best_f):
+        n_cand = _keep_lowest(best_f, bf1, bf2, n_cand, cand_T, cand_J)
     if t_arrive > 0.0:
         # the cost along T2 at T1 = t_arrive exactly (the table's rows are too far apart:
         # the cost is steep in T1 when phase 1 is about to end), on the coarse T2 grid;
@@ -1798,7 +1809,7 @@ def _plan_kernel(
     OMR: np.ndarray, OMC: np.ndarray, OMV: np.ndarray, OMN: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
     CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TBI: np.ndarray,
     grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray, P2TAB: np.ndarray,
-    order_c: np.ndarray, limits: np.ndarray, t0: float,
+    lbc: np.ndarray, fidx: np.ndarray, TABC: np.ndarray, limits: np.ndarray, t0: float,
     summary: np.ndarray, status: np.ndarray, feas: np.ndarray, packed: np.ndarray, write_paths: bool,
 ) -> None:
     n = 2 * m
@@ -1841,8 +1852,8 @@ def _plan_kernel(
     xs = np.empty((n, _MAX_SAMPLES, 2))
     coef = np.empty((n, 3, 3, 2))
     vals = np.empty((8, _MAX_SAMPLES))
-    cells = np.empty(ng * ng)
-    stamp = np.full(ng * ng, -1, dtype=np.int64)
+    cvals = np.empty(((ng - 1) // _COARSE_STEP + 1, (ng - 1) // _COARSE_STEP + 1))
+    fvals = np.empty((_MAX_WINDOWS, 2 * _COARSE_STEP + 1, max(2 * _COARSE_STEP + 1, ng)))
     win = np.empty((_MAX_WINDOWS, 2))
     win_J = np.empty(_MAX_WINDOWS)
     cand_T = np.empty((_MAX_STARTS, 2))
@@ -1966,7 +1977,6 @@ def _plan_kernel(
             cw = CW[lev]
             t_floor = _FLOOR_RHO_T / RHO[lev]
             reach = _TAYLOR_REACH / RHO[lev]
-            stamp_id = i * 8 + lev
             # --- start points: the warm start, else the tabled cost's best cells ---
             n_cand = 0
             from_warm = False
@@ -1984,9 +1994,9 @@ def _plan_kernel(
                                  vre[0], vim[0], OMR[lev, 0], OMC[lev, 0], OMV[lev, 0], OMN[lev, 0], cw[0], PM[2, 0],
                                  PF[2, 0], PFAR[2, 0], X, piv, OF, tacc) < -1:
                         t_arr = 0.0
-                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, order_c, cells, stamp,
-                                      stamp_id, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M], P2TAB[lev], m, r_s,
-                                      work_p)
+                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, lbc, fidx, TABC[lev],
+                                      cvals, fvals, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M],
+                                      P2TAB[lev], m, r_s, work_p)
             # --- damped Newton on J(T1, T2) (J(T) alone), whose gradient is −(E_1, E_2) ---
             best_J = math.inf
             best_slot = -1
@@ -2550,8 +2560,16 @@ def plan_smooth(
             raise ParameterError("warm_start", f"array of shape {warm.shape}", f"shape ({n}, 2) (NaN rows: none)")
     n_levels = LADDER_STEPS + 1 if weight_auto else 1
     lv_ = _levels(order, c2, c3 if order == 3 else 0.0, q, r_s, v_c, n_levels)
-    order_c = np.argsort((w1 * _GRID_T[::_COARSE_STEP_1, None] + w2 * _GRID_T[None, ::_COARSE_STEP]).reshape(-1),
-                         kind="stable")
+    # the coarse scan's cells in order of their lower bound w1 T1 + w2 T2, rows contiguous
+    nf = _GRID_T.shape[0]
+    rows = np.arange(0, nf, _COARSE_STEP)
+    cols = np.arange(0, nf, _COARSE_STEP)
+    fine = (rows[:, None] * nf + cols[None, :]).reshape(-1)
+    lb = (w1 * _GRID_T[rows][:, None] + w2 * _GRID_T[cols][None, :]).reshape(-1)
+    order_c = np.argsort(lb, kind="stable")
+    fidx = np.ascontiguousarray(fine[order_c])
+    lbc = np.ascontiguousarray(lb[order_c])
+    tabc = np.ascontiguousarray(lv_.tab2[:, fidx])
     summary = np.empty((n, _NCOL))
     status = np.empty(n, dtype=np.int8)
     feas = np.empty(n, dtype=np.int8)
@@ -2560,7 +2578,7 @@ def plan_smooth(
         order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
         warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
         lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tbi, _GRID_T,
-        lv_.tab2, lv_.tab1, lv_.p2tab, order_c, lim, t0, summary, status, feas, packed, paths,
+        lv_.tab2, lv_.tab1, lv_.p2tab, lbc, fidx, tabc, lim, t0, summary, status, feas, packed, paths,
     )
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
