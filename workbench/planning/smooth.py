@@ -354,6 +354,8 @@ _SCOUT_EVALS = 3
 """Evaluations spent in each basin before the best is finished."""
 _GTOL = 1e-11
 """Newton stops when both energies are below ``_GTOL·(w1 + w2)``."""
+_GCORR = 1e-6
+"""Below ``_GCORR·(w1 + w2)`` the last Newton step is taken without a new evaluation."""
 
 
 @njit(cache=True)
@@ -860,7 +862,7 @@ def _start_states(m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: boo
 @njit(cache=True)
 def _eval_two(
     m: int, w1: float, w2: float, T1: float, T2: float, P1: np.ndarray, P2: np.ndarray,
-    Z1: np.ndarray, Z2: np.ndarray, work: np.ndarray, out: np.ndarray,
+    Z1: np.ndarray, Z2: np.ndarray, work: np.ndarray, out: np.ndarray, dy: np.ndarray,
 ) -> bool:
     """Cost, gradient and Hessian of the two-phase problem in ``(T1, T2)``.
 
@@ -869,6 +871,7 @@ def _eval_two(
     eliminated exactly; by the envelope theorem the gradient needs no derivative of it,
     the Hessian gets the Schur-complement correction).  ``out`` = (J, g1, g2, H11, H12,
     H22, rounding noise of J); the energies of the phases are ``−g1`` and ``−g2``.
+    ``dy[k, a]``: derivative of axis k's junction unknowns in ``T_a`` (``−P_yy⁻¹ r_a``).
     """
     n = 2 * m
     ny = m - 1
@@ -923,6 +926,14 @@ def _eval_two(
         for i in range(ny):
             r1[i] = _row_dot(M1d, m + 1 + i, z1, n)
             r2[i] = _row_dot(M2d, 1 + i, z2, n)
+        for i in range(ny):
+            s1 = 0.0
+            s2 = 0.0
+            for j in range(ny):
+                s1 -= pyi[i, j] * r1[j]
+                s2 -= pyi[i, j] * r2[j]
+            dy[k, 0, i] = s1
+            dy[k, 1, i] = s2
         c11 = 0.0
         c12 = 0.0
         c22 = 0.0
@@ -1343,6 +1354,24 @@ def _pack_phase(row: np.ndarray, base: int, nm: int, mlam: np.ndarray, mtau: np.
             row[a + 2 * k + 1] = mamp[f, k, 1]
 
 
+@njit(cache=True, inline="always")
+def _centre_for(T: float, cent: np.ndarray, n_cent: int, reach: float) -> int:
+    """The expansion centre whose series reaches ``T`` (nearest, by bisection), or −1."""
+    lo = 0
+    hi = n_cent - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cent[mid] <= T:
+            lo = mid
+        else:
+            hi = mid
+    e = lo if abs(T - cent[lo]) <= abs(T - cent[hi]) else hi
+    dlt = abs(T - cent[e])
+    if dlt <= reach and dlt <= 0.025 * cent[e]:
+        return e
+    return -1
+
+
 @njit(cache=True)
 def _phase_at(
     m: int, T: float, tay: np.ndarray, cent: np.ndarray, n_cent: int, reach: float,
@@ -1357,19 +1386,9 @@ def _phase_at(
     expansion reaches ``T`` and the phase was solved exactly (then ``PM`` also holds
     ``B⁻¹`` and ``F``, ``far`` are filled), −2 on failure.
     """
-    # nearest centre by bisection
-    lo = 0
-    hi = n_cent - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if cent[mid] <= T:
-            lo = mid
-        else:
-            hi = mid
-    e = lo if abs(T - cent[lo]) <= abs(T - cent[hi]) else hi
-    dlt = T - cent[e]
-    if abs(dlt) <= reach and abs(dlt) <= 0.025 * cent[e]:
-        _phase_taylor(tay[e], dlt, 2 * m, PM, acc)
+    e = _centre_for(T, cent, n_cent, reach)
+    if e >= 0:
+        _phase_taylor(tay[e], T - cent[e], 2 * m, PM, acc)
         return e
     if _phase_mats(m, lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, T, F, far, PM, X, piv, OF):
         return -1
@@ -1652,7 +1671,7 @@ def _newton(
     vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: np.ndarray, cw: np.ndarray,
     PM: np.ndarray, PF: np.ndarray, PFAR: np.ndarray, SE: np.ndarray, Z1: np.ndarray, Z2: np.ndarray,
     EV: np.ndarray, Z1s: np.ndarray, Z2s: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
-    tacc: np.ndarray, work: np.ndarray, res: np.ndarray,
+    tacc: np.ndarray, work: np.ndarray, res: np.ndarray, DY: np.ndarray, correct: bool,
 ) -> int:
     """Damped Newton on the fixed-time cost from ``(T1, T2)`` (``T2`` alone unless ``two``).
 
@@ -1660,6 +1679,11 @@ def _newton(
     factor 3 per step and steps are halved until the Armijo condition holds, so the cost
     never rises.  Stops when both energies are below ``_GTOL·gscale``, when no descent
     is left, or after ``max_evals`` evaluations.
+
+    With ``correct``, a last Newton step that is already tiny (energies below
+    `_GCORR`, positive definite Hessian) is taken without evaluating its end point: the
+    slot's junction unknowns, cost and energies are moved to it to first/second order
+    (errors ~ step², about 1e-14), which saves the confirming evaluation.
 
     Returns:
         The slot (``slot_a`` or ``slot_b``) holding the final point, or −1 if the start
@@ -1699,7 +1723,8 @@ def _newton(
         evals += 1
         if okn:
             if two:
-                okn = _eval_two(m, w1, w2, T1n, T2n, PM[nxt, 0], PM[nxt, 1], Z1[nxt], Z2[nxt], work, EV[nxt])
+                okn = _eval_two(m, w1, w2, T1n, T2n, PM[nxt, 0], PM[nxt, 1], Z1[nxt], Z2[nxt], work, EV[nxt],
+                                DY[nxt])
             else:
                 okn = _eval_one(m, w2, T2n, PM[nxt, 1], Z2[nxt], EV[nxt])
         if not started:
@@ -1769,9 +1794,26 @@ def _newton(
             p2 = -q2 * g1 + q1 * g2
             d1 = -(q1 * p1 / a1 - q2 * p2 / a2)
             d2 = -(q2 * p1 / a1 + q1 * p2 / a2)
+            convex = l2 > floor
         else:
             d1 = 0.0
             d2 = -g2 / max(abs(h22), 1e-300)
+            convex = h22 > 0.0
+        if (correct and convex and abs(g1) <= _GCORR * gscale and abs(g2) <= _GCORR * gscale
+                and abs(d1) + abs(d2) <= 1e-4 * (T1 + T2)):
+            # the last step, taken to second order without a new evaluation
+            if two:
+                for k in range(3):
+                    for i in range(m - 1):
+                        dyk = DY[cur, k, 0, i] * d1 + DY[cur, k, 1, i] * d2
+                        Z1[cur, k, m + 1 + i] += dyk
+                        Z2[cur, k, 1 + i] += dyk
+            EV[cur, 0] = J + g1 * d1 + g2 * d2 + 0.5 * (h11 * d1 * d1 + 2.0 * h12 * d1 * d2 + h22 * d2 * d2)
+            EV[cur, 1] = g1 + h11 * d1 + h12 * d2
+            EV[cur, 2] = g2 + h12 * d1 + h22 * d2
+            T1 = T1 + d1 if two else 0.0
+            T2 = T2 + d2
+            break
         # keep each duration within a factor 3 of where it is
         scale = 1.0
         if two and d1 != 0.0:
@@ -1825,6 +1867,7 @@ def _plan_kernel(
     Z1 = np.empty((nslot, 3, n))
     Z2 = np.empty((nslot, 3, n))
     EV = np.empty((nslot, 7))
+    DY = np.zeros((nslot, 3, 2, 2))
     Z1s = np.empty((3, n))
     Z2s = np.empty((3, n))
     X = np.empty((n, n))
@@ -2019,7 +2062,7 @@ def _plan_kernel(
                         slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], _SCOUT_EVALS,
                                        0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
                                        OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
-                                       Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                                       Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, False)
                         evals += int(nres[2])
                         runs_J[r] = EV[slot, 0] if slot >= 0 else math.inf
                         runs_T[r, 0] = nres[0]
@@ -2049,7 +2092,7 @@ def _plan_kernel(
                 slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], 4 * _MAX_NEWTON,
                                0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
                                OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
-                               Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                               Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, True)
                 evals += int(nres[2])
                 if slot < 0:
                     continue
@@ -2091,11 +2134,15 @@ def _plan_kernel(
                     continue
                 Tph = T1 if ph == 0 else T2
                 Zp = Z1[cur] if ph == 0 else Z2[cur]
-                e_used = SE[cur, ph]
+                # B⁻¹ at the final duration (the last Newton step may not have been evaluated)
+                e_used = _centre_for(Tph, CENT[lev], NCENT[lev], reach)
                 _basis_ends(m, lre[ph], lim[ph], kind[ph], ref[ph], vre[ph], vim[ph], Tph, Fend, farend)
                 if e_used >= 0:
                     _binv_taylor(TBI[lev, ph, e_used], Tph - CENT[lev, e_used], n, binv)
                 else:
+                    _phase_mats(m, lre[ph], lim[ph], kind[ph], ref[ph], vre[ph], vim[ph], OMR[lev, ph], OMC[lev, ph],
+                                OMV[lev, ph], OMN[lev, ph], cw[ph], Tph, PF[cur, ph], PFAR[cur, ph], PM[cur, ph], X,
+                                piv, OF)
                     for a in range(n):
                         for b in range(n):
                             binv[a, b] = PM[cur, ph, _W_BINV, a, b]
@@ -2346,8 +2393,10 @@ class SmoothPlan:
         separation: ``|e0|``, m, (N,).
         weight_factor: Factor applied to the top weight ``c_m`` (1 unless ``weight_auto``
             raised it), (N,).
-        energy: Energies of phase 1 and phase 2 (0 at the optimum; phase 1's is 0 when
-            phase 2 was planned alone), (N, 2).
+        energy: Residuals of the free-time conditions: the energies of phase 1 and phase 2
+            (first integrals, 0 at the optimum) as left by the Newton iteration (its model
+            after the last step), m²/s², (N, 2); phase 1's is 0 when phase 2 was planned
+            alone.
         newton_steps: Newton steps taken on the free times (diagnostic), (N,).
         packed: The paths, (N, PATH_SIZE) (see `workbench.planning.reference`), or None.
     """
