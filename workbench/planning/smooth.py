@@ -66,6 +66,7 @@ from workbench.errors import ParameterError, require_finite, require_nonneg_fini
 from workbench.planning.interception import (
     _APPROACH_BEHIND,
     _APPROACH_LOS,
+    _APPROACH_VECTOR,
     FEASIBLE,
     INFEASIBILITY_NAMES,
     INFEASIBLE_ACCEL,
@@ -126,9 +127,6 @@ _GRID_T = np.geomspace(0.03, 100.0, 121)
 alone).  The coarse scan uses every `_COARSE_STEP`-th duration (ratio 1.31)."""
 _GRID_T.setflags(write=False)
 _COARSE_STEP = 4
-"""Coarse spacing in ``T2`` (fine steps); ``T1`` uses `_COARSE_STEP_1` (ratio 1.145),
-finer because a phase 1 that is about to end has a narrow basin."""
-_COARSE_STEP_1 = 2
 _TAYLOR_TERMS = 12
 """Terms of each Taylor expansion of a phase's matrices."""
 _TAYLOR_REACH = 0.1
@@ -338,6 +336,9 @@ def _taylor_centres(rho: float) -> np.ndarray:
 # derivative in the phase duration, and the map from end states to mode amplitudes
 _W_M, _W_MD, _W_MDD, _W_BINV = 0, 1, 2, 3
 _MAX_SAMPLES = 129
+_SAMPLES_PER_RHO_T = 2.0
+_MIN_SAMPLES = 6
+"""Feasibility samples per phase: ``2 ρT + 6`` (ρ the fastest mode), at most 129."""
 _START_MARGIN = 0.05
 """Coarse local minima within 5 % of the best coarse cell are refined on the fine grid
 (the coarse spacing alone can misorder two basins by a few per cent)."""
@@ -354,6 +355,8 @@ _SCOUT_EVALS = 3
 """Evaluations spent in each basin before the best is finished."""
 _GTOL = 1e-11
 """Newton stops when both energies are below ``_GTOL·(w1 + w2)``."""
+_GCORR = 1e-6
+"""Below ``_GCORR·(w1 + w2)`` the last Newton step is taken without a new evaluation."""
 
 
 @njit(cache=True)
@@ -862,7 +865,7 @@ def _start_states(
 @njit(cache=True)
 def _eval_two(
     m: int, w1: float, w2: float, T1: float, T2: float, P1: np.ndarray, P2: np.ndarray,
-    Z1: np.ndarray, Z2: np.ndarray, work: np.ndarray, out: np.ndarray,
+    Z1: np.ndarray, Z2: np.ndarray, work: np.ndarray, out: np.ndarray, dy: np.ndarray,
 ) -> bool:
     """Cost, gradient and Hessian of the two-phase problem in ``(T1, T2)``.
 
@@ -871,6 +874,7 @@ def _eval_two(
     eliminated exactly; by the envelope theorem the gradient needs no derivative of it,
     the Hessian gets the Schur-complement correction).  ``out`` = (J, g1, g2, H11, H12,
     H22, rounding noise of J); the energies of the phases are ``−g1`` and ``−g2``.
+    ``dy[k, a]``: derivative of axis k's junction unknowns in ``T_a`` (``−P_yy⁻¹ r_a``).
     """
     n = 2 * m
     ny = m - 1
@@ -925,6 +929,14 @@ def _eval_two(
         for i in range(ny):
             r1[i] = _row_dot(M1d, m + 1 + i, z1, n)
             r2[i] = _row_dot(M2d, 1 + i, z2, n)
+        for i in range(ny):
+            s1 = 0.0
+            s2 = 0.0
+            for j in range(ny):
+                s1 -= pyi[i, j] * r1[j]
+                s2 -= pyi[i, j] * r2[j]
+            dy[k, 0, i] = s1
+            dy[k, 1, i] = s2
         c11 = 0.0
         c12 = 0.0
         c22 = 0.0
@@ -1345,6 +1357,24 @@ def _pack_phase(row: np.ndarray, base: int, nm: int, mlam: np.ndarray, mtau: np.
             row[a + 2 * k + 1] = mamp[f, k, 1]
 
 
+@njit(cache=True, inline="always")
+def _centre_for(T: float, cent: np.ndarray, n_cent: int, reach: float) -> int:
+    """The expansion centre whose series reaches ``T`` (nearest, by bisection), or −1."""
+    lo = 0
+    hi = n_cent - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cent[mid] <= T:
+            lo = mid
+        else:
+            hi = mid
+    e = lo if abs(T - cent[lo]) <= abs(T - cent[hi]) else hi
+    dlt = abs(T - cent[e])
+    if dlt <= reach and dlt <= 0.025 * cent[e]:
+        return e
+    return -1
+
+
 @njit(cache=True)
 def _phase_at(
     m: int, T: float, tay: np.ndarray, cent: np.ndarray, n_cent: int, reach: float,
@@ -1359,19 +1389,9 @@ def _phase_at(
     expansion reaches ``T`` and the phase was solved exactly (then ``PM`` also holds
     ``B⁻¹`` and ``F``, ``far`` are filled), −2 on failure.
     """
-    # nearest centre by bisection
-    lo = 0
-    hi = n_cent - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if cent[mid] <= T:
-            lo = mid
-        else:
-            hi = mid
-    e = lo if abs(T - cent[lo]) <= abs(T - cent[hi]) else hi
-    dlt = T - cent[e]
-    if abs(dlt) <= reach and abs(dlt) <= 0.025 * cent[e]:
-        _phase_taylor(tay[e], dlt, 2 * m, PM, acc)
+    e = _centre_for(T, cent, n_cent, reach)
+    if e >= 0:
+        _phase_taylor(tay[e], T - cent[e], 2 * m, PM, acc)
         return e
     if _phase_mats(m, lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, T, F, far, PM, X, piv, OF):
         return -1
@@ -1409,7 +1429,7 @@ def _keep_lowest(val: float, t1: float, t2: float, n_have: int, cand_T: np.ndarr
 @njit(cache=True)
 def _cold_starts(
     two: bool, svec: np.ndarray, nsym: int, tab2: np.ndarray, tab1: np.ndarray, grid: np.ndarray,
-    w1: float, w2: float, order_c: np.ndarray, cells: np.ndarray, stamp: np.ndarray, stamp_id: int,
+    w1: float, w2: float, lbc: np.ndarray, fidx: np.ndarray, tabc: np.ndarray, cv: np.ndarray, fv: np.ndarray,
     win: np.ndarray, win_J: np.ndarray, cand_T: np.ndarray, cand_J: np.ndarray, t_arrive: float,
     m1_arrive: np.ndarray, p2tab: np.ndarray, m: int, r_s: float, work_p: np.ndarray,
 ) -> int:
@@ -1421,9 +1441,10 @@ def _cold_starts(
     cells within `_WIN_MARGIN` of the best and the coarse local minima within
     `_START_MARGIN`, and the fine local minima within `_FINE_MARGIN` of the best fine
     cell.  ``t_arrive`` (> 0 when the follower's motion reaches the safety point within
-    `_ARRIVE_MAX`) adds one start at that ``T1`` with the best tabled ``T2``: a phase 1
-    that is about to end has a basin narrower than any grid.  Returns the number of
-    starts written to ``cand_T`` (sorted by tabled cost).
+    `_ARRIVE_MAX`) adds up to two starts at that ``T1``: a phase 1 that is about to end has
+    a basin narrower than any grid.  Returns the number of starts written to ``cand_T``.
+
+    ``cv`` (coarse, (nc, nc)) and ``fv`` (per window, (windows, 2c+1, 2c+1)) are work arrays.
     """
     nf = grid.shape[0]
     n_cand = 0
@@ -1431,98 +1452,110 @@ def _cold_starts(
         best = math.inf
         for a in range(nf):
             jv = w2 * grid[a] + _dot(tab1[a], svec, nsym)
-            cells[a] = jv
+            fv[0, 0, a] = jv
             if jv < best:
                 best = jv
         for a in range(nf):
-            jv = cells[a]
-            if (jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or cells[a - 1] >= jv)
-                    and (a == nf - 1 or cells[a + 1] >= jv)):
+            jv = fv[0, 0, a]
+            if (jv <= best + _FINE_MARGIN * abs(best) and (a == 0 or fv[0, 0, a - 1] >= jv)
+                    and (a == nf - 1 or fv[0, 0, a + 1] >= jv)):
                 n_cand = _keep_lowest(jv, 0.0, grid[a], n_cand, cand_T, cand_J)
         return n_cand
-    c1 = _COARSE_STEP_1
-    c2 = _COARSE_STEP
-    nc2 = (nf - 1) // c2 + 1
+    cs = _COARSE_STEP
+    nc = cv.shape[0]
+    for r in range(nc):
+        for c in range(nc):
+            cv[r, c] = math.inf
     best = math.inf
-    n_seen = 0
-    for q in range(order_c.shape[0]):
-        idx = order_c[q]
-        a = (idx // nc2) * c1
-        b = (idx % nc2) * c2
-        lb = w1 * grid[a] + w2 * grid[b]
+    # the coarse cells come in order of their lower bound, their table rows contiguous
+    for q in range(lbc.shape[0]):
+        lb = lbc[q]
         if lb >= best + _START_MARGIN * abs(best):
             break  # every later cell costs at least its time terms
-        f = a * nf + b
-        jv = lb + _dot(tab2[f], svec, nsym)
-        cells[f] = jv
-        stamp[f] = stamp_id
-        n_seen += 1
+        jv = lb + _dot(tabc[q], svec, nsym)
+        f = fidx[q]
+        cv[(f // nf) // cs, (f % nf) // cs] = jv
         if jv < best:
             best = jv
     # refinement windows: coarse cells close to the best, and coarse local minima
     n_win = 0
-    for q in range(n_seen):
-        idx = order_c[q]
-        a = (idx // nc2) * c1
-        b = (idx % nc2) * c2
-        jv = cells[a * nf + b]
-        if jv > best + _START_MARGIN * abs(best):
-            continue
-        take = jv <= best + _WIN_MARGIN * abs(best)
-        if not take:
-            take = True
-            for da in range(-c1, c1 + 1, c1):
-                for db in range(-c2, c2 + 1, c2):
-                    aa = a + da
-                    bb = b + db
-                    if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
-                        continue
-                    nb = aa * nf + bb
-                    if stamp[nb] == stamp_id and cells[nb] < jv:
-                        take = False
-        if take:
-            n_win = _keep_lowest(jv, float(a), float(b), n_win, win, win_J)
-    # fine scan of the windows (±1 coarse cell)
+    for r in range(nc):
+        for c in range(nc):
+            jv = cv[r, c]
+            if not (jv <= best + _START_MARGIN * abs(best)):
+                continue
+            take = jv <= best + _WIN_MARGIN * abs(best)
+            if not take:
+                take = True
+                for rr in range(max(r - 1, 0), min(r + 2, nc)):
+                    for cc in range(max(c - 1, 0), min(c + 2, nc)):
+                        if cv[rr, cc] < jv:
+                            take = False
+            if take:
+                n_win = _keep_lowest(jv, float(r * cs), float(c * cs), n_win, win, win_J)
+    # fine scan of each window (±1 coarse cell), then its local minima close to the best
     best_f = math.inf
-    for r in range(n_win):
-        a0 = int(win[r, 0])
-        b0 = int(win[r, 1])
-        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
-            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
-                f = a * nf + b
-                if stamp[f] != stamp_id:
-                    cells[f] = w1 * grid[a] + w2 * grid[b] + _dot(tab2[f], svec, nsym)
-                    stamp[f] = stamp_id
-                if cells[f] < best_f:
-                    best_f = cells[f]
-    # fine local minima (among evaluated fine cells) close to the best
-    for r in range(n_win):
-        a0 = int(win[r, 0])
-        b0 = int(win[r, 1])
-        for a in range(max(0, a0 - c1), min(nf, a0 + c1 + 1)):
-            for b in range(max(0, b0 - c2), min(nf, b0 + c2 + 1)):
-                f = a * nf + b
-                jv = cells[f]
-                if jv > best_f + _FINE_MARGIN * abs(best_f):
+    bf1 = 0.0
+    bf2 = 0.0
+    wsz = fv.shape[1]
+    for k in range(n_win):
+        a0 = int(win[k, 0]) - cs
+        b0 = int(win[k, 1]) - cs
+        for i in range(wsz):
+            a = a0 + i
+            for j in range(wsz):
+                b = b0 + j
+                if a < 0 or b < 0 or a >= nf or b >= nf:
+                    fv[k, i, j] = math.inf
+                    continue
+                jv = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
+                fv[k, i, j] = jv
+                if jv < best_f:
+                    best_f = jv
+                    bf1 = grid[a]
+                    bf2 = grid[b]
+    for k in range(n_win):
+        a0 = int(win[k, 0]) - cs
+        b0 = int(win[k, 1]) - cs
+        for i in range(wsz):
+            for j in range(wsz):
+                jv = fv[k, i, j]
+                if not (jv <= best_f + _FINE_MARGIN * abs(best_f)):
                     continue
                 is_min = True
-                for da in range(-1, 2):
-                    for db in range(-1, 2):
-                        aa = a + da
-                        bb = b + db
-                        if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
+                for di in range(-1, 2):
+                    for dj in range(-1, 2):
+                        if di == 0 and dj == 0:
                             continue
-                        nb = aa * nf + bb
+                        ii = i + di
+                        jj = j + dj
+                        a = a0 + ii
+                        b = b0 + jj
+                        if a < 0 or b < 0 or a >= nf or b >= nf:
+                            continue
+                        if 0 <= ii < wsz and 0 <= jj < wsz:
+                            v = fv[k, ii, jj]
+                        else:  # beyond the window: the table has it
+                            v = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
                         # strict on one side so a plateau yields one minimum
-                        if stamp[nb] == stamp_id and (cells[nb] < jv or (cells[nb] == jv and nb < f)):
+                        if v < jv or (v == jv and (di < 0 or (di == 0 and dj < 0))):
                             is_min = False
                 if is_min:
+                    t1 = grid[a0 + i]
+                    t2 = grid[b0 + j]
                     dup = False
                     for q in range(n_cand):
-                        if cand_T[q, 0] == grid[a] and cand_T[q, 1] == grid[b]:
+                        if cand_T[q, 0] == t1 and cand_T[q, 1] == t2:
                             dup = True
                     if not dup:
-                        n_cand = _keep_lowest(jv, grid[a], grid[b], n_cand, cand_T, cand_J)
+                        n_cand = _keep_lowest(jv, t1, t2, n_cand, cand_T, cand_J)
+    # the best fine cell always starts a run (its minimum may lie beyond every window)
+    have = False
+    for q in range(n_cand):
+        if cand_T[q, 0] == bf1 and cand_T[q, 1] == bf2:
+            have = True
+    if not have and math.isfinite(best_f):
+        n_cand = _keep_lowest(best_f, bf1, bf2, n_cand, cand_T, cand_J)
     if t_arrive > 0.0:
         # the cost along T2 at T1 = t_arrive exactly (the table's rows are too far apart:
         # the cost is steep in T1 when phase 1 is about to end), on the coarse T2 grid;
@@ -1551,8 +1584,8 @@ def _cold_starts(
                         if sv == 1 and v != 0:
                             break
                         iv = (nd - 1 if sv == 1 else 0) if v == 0 else (v if v < m else nd + v - m - 1)
-                        fv = r_s if sv == 1 else 1.0
-                        P1[iu, iv] += fu * fv * mv
+                        fw = r_s if sv == 1 else 1.0
+                        P1[iu, iv] += fu * fw * mv
         P = work_p[1]
         j_a0 = math.inf
         j_a1 = math.inf
@@ -1641,7 +1674,7 @@ def _newton(
     vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: np.ndarray, cw: np.ndarray,
     PM: np.ndarray, PF: np.ndarray, PFAR: np.ndarray, SE: np.ndarray, Z1: np.ndarray, Z2: np.ndarray,
     EV: np.ndarray, Z1s: np.ndarray, Z2s: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
-    tacc: np.ndarray, work: np.ndarray, res: np.ndarray,
+    tacc: np.ndarray, work: np.ndarray, res: np.ndarray, DY: np.ndarray, correct: bool,
 ) -> int:
     """Damped Newton on the fixed-time cost from ``(T1, T2)`` (``T2`` alone unless ``two``).
 
@@ -1649,6 +1682,11 @@ def _newton(
     factor 3 per step and steps are halved until the Armijo condition holds, so the cost
     never rises.  Stops when both energies are below ``_GTOL·gscale``, when no descent
     is left, or after ``max_evals`` evaluations.
+
+    With ``correct``, a last Newton step that is already tiny (energies below
+    `_GCORR`, positive definite Hessian) is taken without evaluating its end point: the
+    slot's junction unknowns, cost and energies are moved to it to first/second order
+    (errors ~ step², about 1e-14), which saves the confirming evaluation.
 
     Returns:
         The slot (``slot_a`` or ``slot_b``) holding the final point, or −1 if the start
@@ -1688,7 +1726,8 @@ def _newton(
         evals += 1
         if okn:
             if two:
-                okn = _eval_two(m, w1, w2, T1n, T2n, PM[nxt, 0], PM[nxt, 1], Z1[nxt], Z2[nxt], work, EV[nxt])
+                okn = _eval_two(m, w1, w2, T1n, T2n, PM[nxt, 0], PM[nxt, 1], Z1[nxt], Z2[nxt], work, EV[nxt],
+                                DY[nxt])
             else:
                 okn = _eval_one(m, w2, T2n, PM[nxt, 1], Z2[nxt], EV[nxt])
         if not started:
@@ -1758,9 +1797,26 @@ def _newton(
             p2 = -q2 * g1 + q1 * g2
             d1 = -(q1 * p1 / a1 - q2 * p2 / a2)
             d2 = -(q2 * p1 / a1 + q1 * p2 / a2)
+            convex = l2 > floor
         else:
             d1 = 0.0
             d2 = -g2 / max(abs(h22), 1e-300)
+            convex = h22 > 0.0
+        if (correct and convex and abs(g1) <= _GCORR * gscale and abs(g2) <= _GCORR * gscale
+                and abs(d1) + abs(d2) <= 1e-4 * (T1 + T2)):
+            # the last step, taken to second order without a new evaluation
+            if two:
+                for k in range(3):
+                    for i in range(m - 1):
+                        dyk = DY[cur, k, 0, i] * d1 + DY[cur, k, 1, i] * d2
+                        Z1[cur, k, m + 1 + i] += dyk
+                        Z2[cur, k, 1 + i] += dyk
+            EV[cur, 0] = J + g1 * d1 + g2 * d2 + 0.5 * (h11 * d1 * d1 + 2.0 * h12 * d1 * d2 + h22 * d2 * d2)
+            EV[cur, 1] = g1 + h11 * d1 + h12 * d2
+            EV[cur, 2] = g2 + h12 * d1 + h22 * d2
+            T1 = T1 + d1 if two else 0.0
+            T2 = T2 + d2
+            break
         # keep each duration within a factor 3 of where it is
         scale = 1.0
         if two and d1 != 0.0:
@@ -1798,7 +1854,7 @@ def _plan_kernel(
     OMR: np.ndarray, OMC: np.ndarray, OMV: np.ndarray, OMN: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
     CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TBI: np.ndarray,
     grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray, P2TAB: np.ndarray,
-    order_c: np.ndarray, limits: np.ndarray, t0: float,
+    lbc: np.ndarray, fidx: np.ndarray, TABC: np.ndarray, limits: np.ndarray, t0: float,
     summary: np.ndarray, status: np.ndarray, feas: np.ndarray, packed: np.ndarray, write_paths: bool,
 ) -> None:
     n = 2 * m
@@ -1814,6 +1870,7 @@ def _plan_kernel(
     Z1 = np.empty((nslot, 3, n))
     Z2 = np.empty((nslot, 3, n))
     EV = np.empty((nslot, 7))
+    DY = np.zeros((nslot, 3, 2, 2))
     Z1s = np.empty((3, n))
     Z2s = np.empty((3, n))
     X = np.empty((n, n))
@@ -1841,8 +1898,8 @@ def _plan_kernel(
     xs = np.empty((n, _MAX_SAMPLES, 2))
     coef = np.empty((n, 3, 3, 2))
     vals = np.empty((8, _MAX_SAMPLES))
-    cells = np.empty(ng * ng)
-    stamp = np.full(ng * ng, -1, dtype=np.int64)
+    cvals = np.empty(((ng - 1) // _COARSE_STEP + 1, (ng - 1) // _COARSE_STEP + 1))
+    fvals = np.empty((_MAX_WINDOWS, 2 * _COARSE_STEP + 1, max(2 * _COARSE_STEP + 1, ng)))
     win = np.empty((_MAX_WINDOWS, 2))
     win_J = np.empty(_MAX_WINDOWS)
     cand_T = np.empty((_MAX_STARTS, 2))
@@ -1870,9 +1927,11 @@ def _plan_kernel(
             else:
                 ok_input = False  # "behind" is undefined for a hovering leader
         else:
+            # normalised here, one hypothesis at a time, so a batch gives the bits of single calls
             ai = i * a_stride
+            nrm = math.sqrt(approach_vec[ai, 0] ** 2 + approach_vec[ai, 1] ** 2 + approach_vec[ai, 2] ** 2)
             for k in range(3):
-                d[k] = approach_vec[ai, k]
+                d[k] = approach_vec[ai, k] / nrm
         inside = phase2_only[i]
         two = not inside
         for k in range(3):
@@ -1964,7 +2023,6 @@ def _plan_kernel(
             cw = CW[lev]
             t_floor = _FLOOR_RHO_T / RHO[lev]
             reach = _TAYLOR_REACH / RHO[lev]
-            stamp_id = i * 8 + lev
             # --- start points: the warm start, else the tabled cost's best cells ---
             n_cand = 0
             from_warm = False
@@ -1982,9 +2040,9 @@ def _plan_kernel(
                                  vre[0], vim[0], OMR[lev, 0], OMC[lev, 0], OMV[lev, 0], OMN[lev, 0], cw[0], PM[2, 0],
                                  PF[2, 0], PFAR[2, 0], X, piv, OF, tacc) < -1:
                         t_arr = 0.0
-                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, order_c, cells, stamp,
-                                      stamp_id, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M], P2TAB[lev], m, r_s,
-                                      work_p)
+                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, lbc, fidx, TABC[lev],
+                                      cvals, fvals, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M],
+                                      P2TAB[lev], m, r_s, work_p)
             # --- damped Newton on J(T1, T2) (J(T) alone), whose gradient is −(E_1, E_2) ---
             best_J = math.inf
             best_slot = -1
@@ -2007,7 +2065,7 @@ def _plan_kernel(
                         slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], _SCOUT_EVALS,
                                        0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
                                        OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
-                                       Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                                       Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, False)
                         evals += int(nres[2])
                         runs_J[r] = EV[slot, 0] if slot >= 0 else math.inf
                         runs_T[r, 0] = nres[0]
@@ -2037,7 +2095,7 @@ def _plan_kernel(
                 slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], 4 * _MAX_NEWTON,
                                0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
                                OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
-                               Z1s, Z2s, X, piv, OF, tacc, work, nres)
+                               Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, True)
                 evals += int(nres[2])
                 if slot < 0:
                     continue
@@ -2079,11 +2137,15 @@ def _plan_kernel(
                     continue
                 Tph = T1 if ph == 0 else T2
                 Zp = Z1[cur] if ph == 0 else Z2[cur]
-                e_used = SE[cur, ph]
+                # B⁻¹ at the final duration (the last Newton step may not have been evaluated)
+                e_used = _centre_for(Tph, CENT[lev], NCENT[lev], reach)
                 _basis_ends(m, lre[ph], lim[ph], kind[ph], ref[ph], vre[ph], vim[ph], Tph, Fend, farend)
                 if e_used >= 0:
                     _binv_taylor(TBI[lev, ph, e_used], Tph - CENT[lev, e_used], n, binv)
                 else:
+                    _phase_mats(m, lre[ph], lim[ph], kind[ph], ref[ph], vre[ph], vim[ph], OMR[lev, ph], OMC[lev, ph],
+                                OMV[lev, ph], OMN[lev, ph], cw[ph], Tph, PF[cur, ph], PFAR[cur, ph], PM[cur, ph], X,
+                                piv, OF)
                     for a in range(n):
                         for b in range(n):
                             binv[a, b] = PM[cur, ph, _W_BINV, a, b]
@@ -2121,10 +2183,10 @@ def _plan_kernel(
                 peaks[q] = 0.0
             rho = RHO[lev]
             if two:
-                ns = min(max(int(1.5 * rho * T1) + 6, 6), _MAX_SAMPLES)
+                ns = min(int(_SAMPLES_PER_RHO_T * rho * T1) + _MIN_SAMPLES, _MAX_SAMPLES)
                 _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef,
                               vals)
-            ns = min(max(int(1.5 * rho * T2) + 6, 6), _MAX_SAMPLES)
+            ns = min(int(_SAMPLES_PER_RHO_T * rho * T2) + _MIN_SAMPLES, _MAX_SAMPLES)
             _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, coef, vals)
             flags = FEASIBLE
             if peaks[0] > vmax:
@@ -2335,8 +2397,10 @@ class SmoothPlan:
         separation: ``|e0|``, m, (N,).
         weight_factor: Factor applied to the top weight ``c_m`` (1 unless ``weight_auto``
             raised it), (N,).
-        energy: Energies of phase 1 and phase 2 (0 at the optimum; phase 1's is 0 when
-            phase 2 was planned alone), (N, 2).
+        energy: Residuals of the free-time conditions: the energies of phase 1 and phase 2
+            (first integrals, 0 at the optimum) as left by the Newton iteration (its model
+            after the last step), m²/s², (N, 2); phase 1's is 0 when phase 2 was planned
+            alone.
         newton_steps: Newton steps taken on the free times (diagnostic), (N,).
         packed: The paths, (N, PATH_SIZE) (see `workbench.planning.reference`), or None.
     """
@@ -2527,11 +2591,17 @@ def plan_smooth(
         f, fv, fa = (np.ascontiguousarray(np.broadcast_to(x, (n, 3))) for x in (f, fv, fa))
     stride = 1 if f.shape[0] == n and n > 1 else 0
     mode, vec = _approach(approach, n)
+    if mode == _APPROACH_VECTOR:
+        # only pre-scaled (the kernel normalises): a norm over (N, 3) and over (3,) may round differently
+        raw = np.asarray(approach, dtype=np.float64)
+        raw = raw[None, :] if raw.ndim == 1 else raw
+        vec = np.ascontiguousarray(raw / np.abs(raw).max(axis=1, keepdims=True))
     a_stride = 1 if vec.shape[0] == n and n > 1 else 0
     lim = (limits or FollowerLimits()).as_array()
     t0 = require_finite("t0", t0)
     if phase2_only is None:
-        sep = np.linalg.norm(f - (lp + off), axis=1) if n else np.zeros(0)
+        with np.errstate(over="ignore", invalid="ignore"):  # absurd hypotheses end as invalid in the kernel
+            sep = np.linalg.norm(f - (lp + off), axis=1) if n else np.zeros(0)
         inside = np.ascontiguousarray(np.broadcast_to(sep <= r_s, (n,)))
     else:
         inside = np.ascontiguousarray(_rows("phase2_only", phase2_only, n).astype(bool))
@@ -2543,8 +2613,16 @@ def plan_smooth(
             raise ParameterError("warm_start", f"array of shape {warm.shape}", f"shape ({n}, 2) (NaN rows: none)")
     n_levels = LADDER_STEPS + 1 if weight_auto else 1
     lv_ = _levels(order, c2, c3 if order == 3 else 0.0, q, r_s, v_c, n_levels)
-    order_c = np.argsort((w1 * _GRID_T[::_COARSE_STEP_1, None] + w2 * _GRID_T[None, ::_COARSE_STEP]).reshape(-1),
-                         kind="stable")
+    # the coarse scan's cells in order of their lower bound w1 T1 + w2 T2, rows contiguous
+    nf = _GRID_T.shape[0]
+    rows = np.arange(0, nf, _COARSE_STEP)
+    cols = np.arange(0, nf, _COARSE_STEP)
+    fine = (rows[:, None] * nf + cols[None, :]).reshape(-1)
+    lb = (w1 * _GRID_T[rows][:, None] + w2 * _GRID_T[cols][None, :]).reshape(-1)
+    order_c = np.argsort(lb, kind="stable")
+    fidx = np.ascontiguousarray(fine[order_c])
+    lbc = np.ascontiguousarray(lb[order_c])
+    tabc = np.ascontiguousarray(lv_.tab2[:, fidx])
     summary = np.empty((n, _NCOL))
     status = np.empty(n, dtype=np.int8)
     feas = np.empty(n, dtype=np.int8)
@@ -2553,7 +2631,7 @@ def plan_smooth(
         order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
         warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
         lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tbi, _GRID_T,
-        lv_.tab2, lv_.tab1, lv_.p2tab, order_c, lim, t0, summary, status, feas, packed, paths,
+        lv_.tab2, lv_.tab1, lv_.p2tab, lbc, fidx, tabc, lim, t0, summary, status, feas, packed, paths,
     )
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
