@@ -511,7 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("sweep", help="Monte Carlo parameter sweep on Dask (embedded cluster, or --scheduler)")
     w.add_argument("preset", help="a preset file or the name of a shipped preset")
-    w.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=SPEC",
+    w.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=VALUES",
                    help="a scalar key and its values: a list 0.5,1,2 or a range START:STOP:COUNT "
                         "(ends included); repeat for more axes (the grid is their product)")
     w.add_argument("--seeds", type=int, required=True, help="seeded missions per grid point (seed, seed+1, ...)")

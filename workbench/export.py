@@ -1,13 +1,13 @@
 """Snapshots of a mission: figures, 3-D view, scenario, metrics, recording and an offline viewer.
 
-A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
+A snapshot is a folder (README: Export and reproduce)::
 
     index.html, viewer.js, viewer.css   the report page (from static/), lists everything
     viser-client/index.html             viser's shipped client (copied by viser-build-client)
     <figure>.html / .png / .svg         every figure; the HTML is self-contained (offline)
     view.png                            the 3-D view (the UI's camera, or a plotly render)
     scenario.toml                       the scenario as a preset file
-    metrics.json                        SPEC §7 metrics of the run (and the comparison runs)
+    metrics.json                        the run's metrics (docs/metrics.md), and the comparison runs'
     mission.viser                       a recording of the whole mission (viser's serializer)
     snapshot.json                       the manifest the report page reads
 

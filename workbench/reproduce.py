@@ -153,7 +153,7 @@ def experiment_fig8(seeds: np.ndarray) -> tuple[list[Row], dict[str, Any], dict[
     rows = [
         Row("fig8_snap_flown", "Fig 8", "aggregated |snap_xy| of the flown path, greedy vs naive (m/s⁴)",
             f"{p_g:g} vs {p_n:g}", f"{_g(g)} ± {_g(gs)} vs {_g(n)} ± {_g(ns)}",
-            f"Time-mean of |snap_xy| of the flown trajectory (SPEC §7), {spread}. Absolute values are not "
+            f"Time-mean of |snap_xy| of the flown trajectory (docs/metrics.md), {spread}. Absolute values are not "
             "comparable with the paper's: it does not say how its aggregate was filtered or over which path, and "
             "every re-plan starts with a velocity jump the vehicle must absorb; compare the ratio.",
             [g, gs, n, ns], {"greedy": flown["greedy"], "naive": flown["naive"]}),
@@ -358,7 +358,7 @@ def experiment_fig6() -> tuple[list[Row], dict[str, Any], list["MissionBatch"]]:
     spread = float(max(same) - min(same))
     v_text = ", ".join(f"{v:g}" for v in speeds)
     why = ("The corrected planner's t_i and t_f do not depend on the leader speed V: the cost is Galilean "
-           "invariant (SPEC §2), so in relative coordinates only the separation e0 and the weights matter. The "
+           "invariant (docs/method.md), so in relative coordinates only the separation e0 and the weights matter. The "
            "paper's 'the planned t_f is higher for a faster moving leader' holds in its Fig 6 only through the "
            "different starts and separations of the five cases, not through V itself.")
     rows = [
@@ -385,7 +385,8 @@ def experiment_fig6() -> tuple[list[Row], dict[str, Any], list["MissionBatch"]]:
              "The flown docking time does not follow V consistently here; what differs between the cases is the "
              "closed loop, not the plan: the follower ")
             + "starts at rest and must accelerate to about the leader's speed under its tilt and drag limits, and "
-            "every plan starts with a velocity jump against its real velocity (SPEC §2) that the LQR absorbs, so "
+            "every plan starts with a velocity jump against its real velocity (docs/method.md) that the LQR absorbs, "
+            "so "
             "it lags its plan and re-plans from where it really is each period.",
             [*[f for f in flown if f is not None], rho_flown], {"speeds": speeds, "time_to_dock": flown}),
     ]
@@ -442,7 +443,7 @@ def experiment_fig3() -> tuple[list[Row], dict[str, Any], list[dict[str, float]]
         Row("fig3_jump", "Fig 3", f"jump at w1 − w2 = {diffs} m²/s² (m/s); max deviation from |√w1 − √w2| (m/s)",
             "smoothness depends on w1 − w2",
             ", ".join(_g(r["corner_speed_jump"]) for r in study) + f" m/s; deviation {_g(err)}",
-            "The relative speed is √w1 just before t_i and √w2 just after (SPEC §2): the jump grows with "
+            "The relative speed is √w1 just before t_i and √w2 just after (docs/method.md): the jump grows with "
             "|w1 − w2|, as the paper observes.",
             [*[r["corner_speed_jump"] for r in study], err], {"study": study}),
     ]
@@ -741,8 +742,8 @@ td.ours {{ font-weight: bold; }}
 </head><body>
 <header><h1>The paper's experiments, reproduced</h1>
 <p>"Dynamic Path Generation for Multirotor Aerial Docking in Forward Flight", §IV, flown by the Aerial Docking
-Workbench with the corrected planner (SPEC §2). The paper's column holds only its own quoted values and claims; every
-number in "ours" comes from this run (also in <a href="report.json">report.json</a>).</p>
+Workbench with the corrected planner (its derivation: docs/method.md). The paper's column holds only its own
+quoted values and claims; every number in "ours" comes from this run (also in <a href="report.json">report.json</a>).</p>
 <p class="meta">generated {esc(meta['generated'])} · {meta['seeds']} seed(s) per statistical experiment
 (seeds {esc(', '.join(str(s) for s in meta['seed_list']))}) · {meta['seconds']:.1f} s</p></header>
 <div id="notices">{notice}</div>
@@ -756,7 +757,7 @@ number in "ours" comes from this run (also in <a href="report.json">report.json<
 <section><h2>Where the corrected planner differs from the paper</h2>
 <ul>
 <li><b>Fig 6, t_f against leader speed.</b> The corrected planner's t_i and t_f do not depend on the leader speed V:
-the cost is Galilean invariant (SPEC §2), so only the relative start e0 and the weights set them. The paper's
+the cost is Galilean invariant, so only the relative start e0 and the weights set them. The paper's
 "t_f is higher for a faster moving leader" holds only through the different starts and separations of its five
 cases (rows fig6_tf_paper_starts and fig6_tf_same_start above).</li>
 <li><b>Eq 5.</b> The paper sums the Euler–Lagrange expressions of the two phases into one ODE, so both phases share the

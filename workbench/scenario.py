@@ -1,4 +1,4 @@
-"""Scenarios: one typed, validated description of a mission, stored as TOML (SPEC §9).
+"""Scenarios: one typed, validated description of a mission, stored as TOML (docs/scenario.md).
 
 Every field has a default, so an empty file is a valid scenario.  Unknown keys and
 out-of-range values raise `ScenarioError` naming the key, the value and the allowed
@@ -143,7 +143,7 @@ class LeaderSpec:
 
 @dataclass(frozen=True)
 class FollowerSpec:
-    """The follower multirotor (defaults: the paper's vehicle in Freyja, SPEC §6)."""
+    """The follower multirotor (defaults: the paper's vehicle in the Freyja simulator; docs/model.md#vehicle)."""
 
     start: tuple[float, float, float] = _spec((-2.0, -6.0, 9.0), _vec(), "start position, m")
     velocity: tuple[float, float, float] = _spec((0.0, 0.0, 0.0), _vec(bound=50), "start velocity, m/s")
@@ -163,7 +163,7 @@ class FollowerSpec:
 
 @dataclass(frozen=True)
 class PlannerSpec:
-    """The two-phase planner and the selection cost (SPEC §2, §4)."""
+    """The two-phase planner and the selection cost (docs/method.md)."""
 
     w1: float = _spec(1.5, _num(0.0, 1e4, lo_open=True), "phase-1 time weight (relative speed² at the switch)")
     w2: float = _spec(1.8, _num(0.0, 1e4, lo_open=True), "phase-2 time weight (final relative speed²)")
@@ -193,7 +193,7 @@ class PlannerSpec:
 
 @dataclass(frozen=True)
 class EstimatorSpec:
-    """Leader hypotheses (SPEC §3)."""
+    """Leader hypotheses (docs/model.md#leader-estimation)."""
 
     kind: str = _spec("filter", _choice("filter", "paper"), "particle filter, or the paper's evaluation model")
     particles: int = _spec(2000, _num(10, 200000, integer=True), "number of particles N")
@@ -208,7 +208,7 @@ class EstimatorSpec:
 
 @dataclass(frozen=True)
 class MissionSpec:
-    """Strategy, rates and endings (SPEC §4, §7)."""
+    """Strategy, rates and endings (docs/method.md#choosing-among-hypotheses, docs/metrics.md)."""
 
     strategy: str = _spec("greedy", _choice("greedy", "naive", "mmse", "no-replan"), "path selection strategy")
     replan_period: float = _spec(1.0, _num(0.02, 60.0), "re-planning period, s")

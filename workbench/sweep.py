@@ -101,7 +101,7 @@ class Axis:
 
     Attributes:
         key: ``section.key`` of a scalar numeric scenario field.
-        spec: The SPEC text as given.
+        spec: The VALUES text as given.
         values: The grid values, in order.
     """
 
@@ -206,7 +206,7 @@ def _check_key(key: str) -> type:
     if key in scalars:
         return scalars[key]
     if key.count(".") != 1:
-        raise SweepError(f"--vary {key!r}: expected SECTION.KEY=SPEC, e.g. planner.w1=0.5,1,2")
+        raise SweepError(f"--vary {key!r}: expected SECTION.KEY=VALUES, e.g. planner.w1=0.5,1,2")
     section, name = key.split(".")
     if section not in docs:
         raise SweepError(f"--vary: unknown section {section!r} in {key!r}; sections: {', '.join(docs)}")
@@ -228,12 +228,12 @@ def _clean(value: float) -> float:
 
 
 def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int, ...]:
-    """The grid values of SPEC: a list ``0.5,1,2`` (parentheses optional) or a range
+    """The grid values of VALUES: a list ``0.5,1,2`` (parentheses optional) or a range
     ``START:STOP:COUNT`` (COUNT ≥ 2 evenly spaced values, both ends included).
 
     Args:
         key: The key being varied (for messages).
-        spec: The SPEC text.
+        spec: The VALUES text.
         kind: ``int`` for integer keys (values must be whole numbers), else ``float``.
 
     Raises:
@@ -270,12 +270,12 @@ def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int,
     for v in raw:
         if kind is int:
             if not float(v).is_integer():
-                raise SweepError(f"--vary {key}={spec}: {key} takes integers, but SPEC gives {v:g}")
+                raise SweepError(f"--vary {key}={spec}: {key} takes integers, but VALUES gives {v:g}")
             values.append(int(v))
         else:
             values.append(float(v))
     if len(set(values)) != len(values):
-        raise SweepError(f"--vary {key}={spec}: SPEC repeats a value; each grid value must be distinct")
+        raise SweepError(f"--vary {key}={spec}: VALUES repeats a value; each grid value must be distinct")
     return tuple(values)
 
 
@@ -290,7 +290,7 @@ def plan_sweep(
 
     Args:
         preset: A preset file or the name of a shipped preset.
-        vary: ``KEY=SPEC`` items, one per axis.
+        vary: ``KEY=VALUES`` items, one per axis.
         seeds: Missions per grid point (≥ 1).
         overrides: ``section.key=value`` applied to the preset first (like ``--set``).
 
@@ -303,13 +303,13 @@ def plan_sweep(
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise SweepError(f"--seeds must be an integer ≥ 1, got {clip(repr(seeds))}")
     if not vary:
-        raise SweepError("give at least one --vary KEY=SPEC, e.g. --vary planner.w1=0.5,1,2")
+        raise SweepError("give at least one --vary KEY=VALUES, e.g. --vary planner.w1=0.5,1,2")
     base = Scenario.load(preset).with_overrides(overrides)
     check_seed_count(base.mission.seed, seeds)
     axes: list[Axis] = []
     for item in vary:
         if "=" not in item:
-            raise SweepError(f"--vary {item!r}: expected KEY=SPEC, e.g. planner.w1=0.5,1,2 or planner.w1=0.5:3:6")
+            raise SweepError(f"--vary {item!r}: expected KEY=VALUES, e.g. planner.w1=0.5,1,2 or planner.w1=0.5:3:6")
         key, spec = (s.strip() for s in item.split("=", 1))
         kind = _check_key(key)
         if any(a.key == key for a in axes):
@@ -986,7 +986,7 @@ def run_sweep(
 
     Args:
         preset: A preset file or the name of a shipped preset.
-        vary: ``KEY=SPEC`` axes (see `parse_spec`).
+        vary: ``KEY=VALUES`` axes (see `parse_spec`).
         seeds: Missions per grid point.
         out: Output directory (created; an earlier run of the same sweep is resumed).
         scheduler: Address of a Dask scheduler; None runs an embedded LocalCluster.
