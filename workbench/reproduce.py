@@ -743,7 +743,8 @@ td.ours {{ font-weight: bold; }}
 <header><h1>The paper's experiments, reproduced</h1>
 <p>"Dynamic Path Generation for Multirotor Aerial Docking in Forward Flight", §IV, flown by the Aerial Docking
 Workbench with the corrected planner (its derivation: docs/method.md). The paper's column holds only its own
-quoted values and claims; every number in "ours" comes from this run (also in <a href="report.json">report.json</a>).</p>
+quoted values and claims; every number in "ours" comes from this run
+(also in <a href="report.json">report.json</a>).</p>
 <p class="meta">generated {esc(meta['generated'])} · {meta['seeds']} seed(s) per statistical experiment
 (seeds {esc(', '.join(str(s) for s in meta['seed_list']))}) · {meta['seconds']:.1f} s</p></header>
 <div id="notices">{notice}</div>
