@@ -187,8 +187,12 @@ def dask_cluster(free_port: Callable[[], int]) -> Iterator[tuple[str, list[subpr
     address = f"tcp://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
 
+    # the workers import the workbench under test (this checkout), whatever the venv has installed
+    repo = str(Path(__file__).resolve().parent.parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [repo, os.environ.get("PYTHONPATH")]))}
+
     def start(*args: str) -> None:
-        procs.append(subprocess.Popen([str(VENV_BIN / "dask"), *args], start_new_session=True,
+        procs.append(subprocess.Popen([str(VENV_BIN / "dask"), *args], start_new_session=True, env=env,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
 
     try:

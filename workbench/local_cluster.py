@@ -19,6 +19,7 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
+from pathlib import Path
 
 from workbench.errors import WorkbenchError
 
@@ -42,9 +43,15 @@ def local_cluster(workers: int, *, timeout: float = START_TIMEOUT_S) -> Iterator
     Raises:
         ClusterError: The helper failed or did not report within ``timeout``.
     """
+    import workbench
+
+    # the helper (and the workers it spawns) import this very workbench: its package root
+    # first on the path, and no current directory that could hold another one (-P)
+    root = str(Path(workbench.__file__).resolve().parent.parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "workbench.local_cluster", str(int(workers))],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [sys.executable, "-P", "-m", "workbench.local_cluster", str(int(workers))],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
         start_new_session=True,  # out of the terminal's foreground group: Ctrl-C is ours alone
     )
     try:
