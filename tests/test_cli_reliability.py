@@ -7,6 +7,7 @@ one-line errors (8), `workbench plan` (9) and the smaller items (10).
 from __future__ import annotations
 
 import json
+import os
 import resource
 import socket
 import subprocess
@@ -35,8 +36,10 @@ def cli(args: list[str], *, timeout: float = 300) -> subprocess.CompletedProcess
     def cap() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (AS_LIMIT, AS_LIMIT))
 
+    # progress from the first update, however fast the machine (no wall-time dependence)
+    env = dict(os.environ, WORKBENCH_PROGRESS_DELAY="0")
     return subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=cap)
+                          timeout=timeout, preexec_fn=cap, env=env)
 
 
 def one_line(err: str, *needles: str) -> None:

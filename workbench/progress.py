@@ -103,8 +103,20 @@ class ProgressBar:
             self._bar = None
 
 
+DELAY_ENV = "WORKBENCH_PROGRESS_DELAY"
+"""Environment variable overriding the commands' progress delay, s (0: always show)."""
+
+
 def progress_bar(total: float, *, label: str, unit: str = "", enabled: bool = True,
-                 stream: TextIO | None = None, delay: float = 1.0, lines: bool = True) -> ProgressBar:
-    """A `ProgressBar` on ``stream`` (default stderr), silent when not ``enabled``."""
+                 stream: TextIO | None = None, delay: float | None = None, lines: bool = True) -> ProgressBar:
+    """A `ProgressBar` on ``stream`` (default stderr), silent when not ``enabled``.
+
+    ``delay`` defaults to ``$WORKBENCH_PROGRESS_DELAY`` or 1 s: quick commands stay quiet.
+    """
+    if delay is None:
+        try:
+            delay = max(0.0, float(os.environ.get(DELAY_ENV, "1.0")))
+        except ValueError:
+            delay = 1.0
     return ProgressBar(total, label=label, unit=unit, stream=(stream or sys.stderr) if enabled else None,
                        delay=delay, lines=lines)
