@@ -4,7 +4,8 @@ A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
 
     index.html, viewer.js, viewer.css   the report page (from static/), lists everything
     viser-client/index.html             viser's shipped client (copied by viser-build-client)
-    <figure>.html / .png / .svg         every figure; the HTML is self-contained (offline)
+    <figure>.html / .png / .svg         every figure; the HTML works offline
+    plotly.min.js                       the one copy of plotly.js the figures' HTML share
     view.png                            the 3-D view (the UI's camera, or a plotly render)
     scenario.toml                       the scenario as a preset file
     metrics.json                        SPEC §7 metrics of the run (and the comparison runs)
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Sequence
 
-from workbench.figures import FIGURE_TITLES, mission_figures
+from workbench.figures import FIGURE_TITLES, Comparisons, comparison_runs, mission_figures
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -46,6 +47,7 @@ STATIC_FILES = ("index.html", "viewer.js", "viewer.css")
 VIEWER_DIR = "viser-client"
 RECORDING = "mission.viser"
 VIEW_PNG = "view.png"
+PLOTLY_JS = "plotly.min.js"
 BROWSER_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 INSTALL_HINT = ("install Chromium with 'sudo apt-get install chromium' (Debian/Ubuntu) "
                 "or set BROWSER_PATH to a Chrome/Chromium executable")
@@ -263,6 +265,7 @@ def write_snapshot(
     images: bool = True,
     recording: bool = True,
     viewer: bool = True,
+    comparisons: Comparisons | None = None,
 ) -> SnapshotResult:
     """Write a snapshot of one mission into ``out_dir`` (created if needed).
 
@@ -278,6 +281,8 @@ def write_snapshot(
         images: Write PNG and SVG of every figure.
         recording: Write ``mission.viser``.
         viewer: Write the report page and copy viser's client beside it.
+        comparisons: The paired-seed and Fig 6 runs (`comparison_runs`); without them
+            those two figures are empty.
 
     Returns:
         A `SnapshotResult`; PNG/SVG failing (no Chromium) is reported in
@@ -286,11 +291,14 @@ def write_snapshot(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result = SnapshotResult(out_dir=out)
-    figs = mission_figures(batch, others, run=run)
+    figs = mission_figures(batch, others, run=run, comparisons=comparisons)
 
+    # one shared copy of plotly.js beside the pages (plotly writes it for "directory")
     for name, fig in figs.items():
-        fig.write_html(out / f"{name}.html", include_plotlyjs=True, full_html=True, config=HTML_CONFIG)
+        fig.write_html(out / f"{name}.html", include_plotlyjs="directory", full_html=True, config=HTML_CONFIG)
         result.files.append(f"{name}.html")
+    if (out / PLOTLY_JS).is_file():
+        result.files.append(PLOTLY_JS)
     (out / "scenario.toml").write_text(batch.scenario.to_toml(), encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics_json(batch, others), indent=1), encoding="utf-8")
     result.files += ["scenario.toml", "metrics.json"]
@@ -383,6 +391,7 @@ def snapshot_zip(
     run: int = 0,
     browser_path: str | os.PathLike[str] | None = None,
     viewer: bool = True,
+    comparisons: Comparisons | None = None,
 ) -> bytes:
     """The snapshot as zip bytes (for the UI's download); same content as `write_snapshot`.
 
@@ -392,7 +401,7 @@ def snapshot_zip(
     name = "snapshot-" + ("".join(c if c.isalnum() or c in "-_" else "_" for c in batch.scenario.name) or "mission")
     with tempfile.TemporaryDirectory(prefix="workbench-snapshot-") as tmp:
         write_snapshot(batch, tmp, view_png=view_png, others=others, run=run, browser_path=browser_path,
-                       viewer=viewer)
+                       viewer=viewer, comparisons=comparisons)
         return zip_directory(tmp, root=name)
 
 
@@ -414,6 +423,11 @@ def run_for_snapshot(scenario: "Scenario", *, compare: Iterable[str] = COMPARE_S
 def export_scenario(scenario: "Scenario", out_dir: str | os.PathLike[str], *,
                     browser_path: str | os.PathLike[str] | None = None,
                     progress: Callable[[float], None] | None = None) -> SnapshotResult:
-    """`workbench export`: fly the scenario (and its comparison strategies) and write its snapshot."""
-    batch, others = run_for_snapshot(scenario, progress=progress)
-    return write_snapshot(batch, out_dir, others=others, browser_path=browser_path)
+    """`workbench export`: fly the scenario and its comparisons (other strategies, paired seeds,
+    the Fig 6 speeds with this planner) and write its snapshot."""
+    from workbench.mission import run_missions
+
+    batch = run_missions(scenario, record_particles=300, progress=progress)
+    comparisons = comparison_runs(scenario)
+    return write_snapshot(batch, out_dir, others=comparisons.others, browser_path=browser_path,
+                          comparisons=comparisons)

@@ -8,6 +8,7 @@ range.  `Scenario.to_toml` writes a file that `Scenario.from_toml` reads back eq
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -23,6 +24,23 @@ class ScenarioError(ParameterError):
 # --- field specifications -------------------------------------------------------------
 
 Validator = Callable[[str, Any], Any]
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The range a numeric field accepts (None: unbounded on that side)."""
+
+    lo: float | None
+    hi: float | None
+    lo_open: bool = False
+    hi_open: bool = False
+    integer: bool = False
+
+    def contains(self, value: float) -> bool:
+        """True when ``value`` is inside the range (open ends excluded)."""
+        if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
+            return False
+        return not (self.hi is not None and (value > self.hi or (self.hi_open and value == self.hi)))
 
 
 def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False, hi_open: bool = False,
@@ -49,6 +67,7 @@ def _num(lo: float | None = None, hi: float | None = None, *, lo_open: bool = Fa
             raise ScenarioError(key, value, allowed)
         return v
 
+    check.bounds = Bounds(lo, hi, lo_open, hi_open, integer)  # type: ignore[attr-defined]
     return check, allowed
 
 
@@ -67,6 +86,7 @@ def _vec(*, nonzero: bool = False, bound: float = 1e5) -> tuple[Validator, str]:
             raise ScenarioError(key, value, allowed)
         return tuple(out)
 
+    check.vector_bound = bound  # type: ignore[attr-defined]
     return check, allowed
 
 
@@ -78,6 +98,7 @@ def _choice(*options: str) -> tuple[Validator, str]:
             raise ScenarioError(key, value, allowed)
         return value
 
+    check.options = options  # type: ignore[attr-defined]
     return check, allowed
 
 
@@ -87,6 +108,7 @@ def _bool() -> tuple[Validator, str]:
             raise ScenarioError(key, value, "true or false")
         return value
 
+    check.boolean = True  # type: ignore[attr-defined]
     return check, "true or false"
 
 
@@ -105,8 +127,24 @@ def _approach() -> tuple[Validator, str]:
     return check, allowed
 
 
-def _spec(default: Any, validator: tuple[Validator, str], doc: str) -> Any:
-    return field(default=default, metadata={"check": validator[0], "allowed": validator[1], "doc": doc})
+def _spec(default: Any, validator: tuple[Validator, str], doc: str, *, unit: str | None = None) -> Any:
+    """A scenario field; ``unit`` defaults to the doc's trailing ", unit" (e.g. "safety radius R_s, m")."""
+    meta = {"check": validator[0], "allowed": validator[1], "doc": doc, "unit": unit if unit is not None else _unit_of(doc)}
+    return field(default=default, metadata=meta)
+
+
+_UNIT = re.compile(r"^[A-Za-z0-9/²³·()°%\-]{1,12}$")
+
+
+def _unit_of(doc: str) -> str:
+    """The SI unit a field's doc ends with ("start position, m" → "m"; "… , s (0: none)" → "s"), or ""."""
+    doc = re.sub(r"\s+\([^()]*\)\s*$", "", doc)  # a trailing remark: "…, s (0: off, drag-blind)"
+    if ", " not in doc:
+        return ""
+    tail = doc.rsplit(", ", 1)[1].strip()
+    if tail == "degrees":
+        return "°"
+    return tail if _UNIT.match(tail) else ""
 
 
 # --- sections ----------------------------------------------------------------------------
@@ -143,8 +181,10 @@ class FollowerSpec:
 class PlannerSpec:
     """The two-phase planner and the selection cost (SPEC §2, §4)."""
 
-    w1: float = _spec(1.5, _num(0.0, 1e4, lo_open=True), "phase-1 time weight (relative speed² at the switch)")
-    w2: float = _spec(1.8, _num(0.0, 1e4, lo_open=True), "phase-2 time weight (final relative speed²)")
+    w1: float = _spec(1.5, _num(0.0, 1e4, lo_open=True), "phase-1 time weight (relative speed² at the switch)",
+                      unit="m²/s²")
+    w2: float = _spec(1.8, _num(0.0, 1e4, lo_open=True), "phase-2 time weight (final relative speed²)",
+                      unit="m²/s²")
     r_s: float = _spec(1.5, _num(0.0, 100.0, lo_open=True), "safety radius R_s, m")
     q: float = _spec(1.0, _num(0.0, 100.0, lo_open=True), "phase-1 position weight, 1/s²")
     c: float = _spec(1.0, _num(0.0, 1e4), "selection cost weight of t_f")
@@ -324,6 +364,71 @@ def field_docs() -> dict[str, dict[str, tuple[Any, str, str]]]:
     for section, cls in _SECTIONS.items():
         out[section] = {f.name: (f.default, f.metadata["allowed"], f.metadata["doc"]) for f in fields(cls)}
     return out
+
+
+@dataclass(frozen=True)
+class FieldInfo:
+    """What a UI or a help text needs to know about one scenario field.
+
+    Attributes:
+        path: ``section.key``.
+        default: The default value.
+        doc: One-line description.
+        unit: SI unit ("" for none).
+        allowed: The allowed values, in words (as error messages give them).
+        kind: ``number``, ``integer``, ``choice``, ``bool``, ``vector`` or ``other``.
+        bounds: Numeric range (numbers and integers), else None.
+        options: Allowed values of a choice, else ().
+        vector_bound: Largest |component| of a vector field, else None.
+    """
+
+    path: str
+    default: Any
+    doc: str
+    unit: str
+    allowed: str
+    kind: str
+    bounds: Bounds | None = None
+    options: tuple[str, ...] = ()
+    vector_bound: float | None = None
+
+    def check(self, value: Any) -> Any:
+        """The value as the scenario stores it; `ScenarioError` (naming the field) when not allowed."""
+        section, key = self.path.split(".")
+        return _field(section, key).metadata["check"](self.path, value)
+
+
+def _field(section: str, key: str) -> Any:
+    if section not in _SECTIONS:
+        raise ScenarioError("field", f"{section}.{key}", "a known section: " + ", ".join(_SECTIONS))
+    known = {f.name: f for f in fields(_SECTIONS[section])}
+    if key not in known:
+        raise ScenarioError("field", f"{section}.{key}", f"a known key of [{section}]: " + ", ".join(known))
+    return known[key]
+
+
+def field_info(path: str) -> FieldInfo:
+    """Metadata of the scenario field ``section.key`` (range, unit, doc), read from its declaration."""
+    if path.count(".") != 1:
+        raise ScenarioError("field", path, "section.key, e.g. planner.w1")
+    section, key = path.split(".")
+    f = _field(section, key)
+    check = f.metadata["check"]
+    bounds = getattr(check, "bounds", None)
+    options = tuple(getattr(check, "options", ()))
+    vbound = getattr(check, "vector_bound", None)
+    if bounds is not None:
+        kind = "integer" if bounds.integer else "number"
+    elif options:
+        kind = "choice"
+    elif getattr(check, "boolean", False):
+        kind = "bool"
+    elif vbound is not None:
+        kind = "vector"
+    else:
+        kind = "other"
+    return FieldInfo(path=path, default=f.default, doc=f.metadata["doc"], unit=f.metadata["unit"],
+                     allowed=f.metadata["allowed"], kind=kind, bounds=bounds, options=options, vector_bound=vbound)
 
 
 def parse_value(raw: str) -> Any:

@@ -4,46 +4,112 @@
 the worker thread before any message is sent); `SceneView` owns the scene nodes and
 swaps a whole mission in (`show`) or moves the playback time (`show_time`).  Callers
 wrap both in ``server.atomic()`` so a client never renders a half-updated scene.
+
+Every position drawn comes from the headless core: the flight log, the re-plan
+records and the packed paths, evaluated with `workbench.figures.paths` (never by
+reading packed rows by hand).  The one thing the scene moves itself is the set of
+hypotheses planned to: they are constant-velocity hypotheses (the planner's own
+model), shown where that model puts them at the time on screen.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 import viser
 
+from workbench.app.legend import (
+    GHOST_RGB,
+    INTERCEPT_RGB,
+    OUTLINE_RGB,
+    PAPER_RGB,
+    REPLAN_RGB,
+    SAFETY_RGB,
+    relative_weight_colors,
+)
 from workbench.figures.mission_plots import run_series
-from workbench.figures.paths import samples, segments, switch_points
-from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB, weight_colors
-from workbench.planning.reference import I_TF, I_TI, PATH_SIZE, S_P2, S_UHAT
+from workbench.figures.paths import end_points, samples, segments, switch_points
+from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB
 
 if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
-
-REPLAN_RGB = (60, 60, 70)
-PAPER_RGB = (120, 50, 220)  # violet
-SAFETY_RGB = (80, 140, 230)
+    from workbench.selection import ReplanRecord
 
 CANDIDATE_SAMPLES = 10
 PLAN_SAMPLES = 40
 TRACK_POINTS = 90
 """Samples drawn per candidate path, per flown plan and per track: wide (screen-space)
 lines are the costliest thing to draw with software WebGL, so they are kept few."""
+FLOOR_BELOW_M = 1.0
+"""The grid sits this far below the lowest point of the flight (a depth cue at flight height)."""
+FUTURE_RGB = {"leader": (150, 185, 235), "follower": (245, 190, 140)}
+LAYERS: tuple[tuple[str, str], ...] = (
+    ("particles", "Particles"),
+    ("hypotheses", "n_L set"),
+    ("candidates", "Candidate paths"),
+    ("intercepts", "Interception points"),
+    ("plan", "Plan in force"),
+    ("tracks", "Tracks"),
+    ("safety", "Safety sphere"),
+    ("drop_lines", "Altitude lines"),
+    ("ghost", "Previous run"),
+)
+"""Toggleable layers: (key, label of the toggle)."""
 
 
 def _empty_segments() -> np.ndarray:
     return np.zeros((1, 2, 3), dtype=np.float32)
 
 
-def _track(points: np.ndarray, n: int = TRACK_POINTS) -> np.ndarray:
-    """A flown track as at most ``n - 1`` line segments (every k-th sample, ends kept)."""
-    if points.shape[0] < 2:
-        return _empty_segments()
-    idx = np.unique(np.linspace(0, points.shape[0] - 1, min(n, points.shape[0])).round().astype(int))
-    return segments(points[idx])
+def _octahedron(r: float) -> tuple[np.ndarray, np.ndarray]:
+    v = np.array([[r, 0, 0], [-r, 0, 0], [0, r, 0], [0, -r, 0], [0, 0, r], [0, 0, -r]], np.float32)
+    f = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]], np.uint32)
+    return v, f
+
+
+def _icosahedron(r: float) -> tuple[np.ndarray, np.ndarray]:
+    p = (1 + 5 ** 0.5) / 2
+    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p], [0, -1, -p], [0, 1, -p],
+                  [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], np.float64)
+    v = (v / np.linalg.norm(v, axis=1, keepdims=True) * r).astype(np.float32)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2],
+                  [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5],
+                  [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], np.uint32)
+    return v, f
+
+
+HYP_MESH = _octahedron(0.16)
+INTERCEPT_MESH = _icosahedron(0.09)
+
+
+@dataclass(frozen=True, eq=False)
+class ReplanView:
+    """One re-plan instant, ready to draw (run 0).
+
+    Attributes:
+        t: Re-plan time, s.
+        slots: Record slot of each candidate (index into ``ReplanRecord.leaders[run]``), (m,).
+        hyp_pos, hyp_vel: The hypotheses planned to at ``t``, m and m/s, (m, 3).
+        hyp_w: Their weights, (m,).
+        paths: Their packed candidate paths, (m, PATH_SIZE).
+        intercepts: Predicted interception (docking) point of each candidate, m, (m, 3).
+        selected: Position of the flown candidate in the m candidates, −1 if none.
+        particles, particle_w: Particles drawn at ``t`` (a subsample) and their weights.
+    """
+
+    t: float
+    slots: np.ndarray
+    hyp_pos: np.ndarray
+    hyp_vel: np.ndarray
+    hyp_w: np.ndarray
+    paths: np.ndarray
+    intercepts: np.ndarray
+    selected: int
+    particles: np.ndarray
+    particle_w: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,24 +117,26 @@ class SceneData:
     """One mission, ready to draw.  Arrays are float32 positions (m) unless noted.
 
     Attributes:
+        batch: The mission (run 0 is drawn).
         time: Log times of the flown rows, s (float64), (n,).
         follower_p, follower_q, leader_p, leader_q: States per row (q is w, x, y, z).
         dock_offset: Docking point − leader, m, (3,).
         r_s: Safety radius, m.
-        follower_track, leader_track: Flown tracks as line segments, (N, 2, 3).
+        track_rows: Log rows the tracks are drawn through, (≤ TRACK_POINTS,).
+        follower_track, leader_track: Whole tracks as line segments, (N, 2, 3).
         replan_times: Re-plan instants, s (float64), (K,).
-        particles: Per re-plan, (points (k, 3), weights (k,)); `cloud` colours them.
-        candidate_paths: Per re-plan, the packed candidate paths (or None when none);
-            `candidates` samples them on first use.
+        replans: One `ReplanView` per re-plan.
         plan_times: When each flown plan took effect, s (float64), (P,).
-        plan_paths: The flown plans, packed, (P, PATH_SIZE); `plan` samples one.
+        plan_paths: The flown plans, packed, (P, PATH_SIZE).
         plan_switch: Phase-switch point of each flown plan, (P, 3); ``plan_has_switch`` (P,).
         replan_points: Follower position at each flown plan's start, (P, 3).
         paper: The paper-literal path from the start as line segments, or None.
         paper_reason: Why there is no paper-literal path ("" when there is).
-        camera: Initial camera (position, look-at), m.
+        floor_z: Height of the grid, m.
+        camera: A default camera (position, look-at), m.
     """
 
+    batch: "MissionBatch"
     time: np.ndarray
     follower_p: np.ndarray
     follower_q: np.ndarray
@@ -76,11 +144,11 @@ class SceneData:
     leader_q: np.ndarray
     dock_offset: np.ndarray
     r_s: float
+    track_rows: np.ndarray
     follower_track: np.ndarray
     leader_track: np.ndarray
     replan_times: np.ndarray
-    particles: list[tuple[np.ndarray, np.ndarray]]
-    candidate_paths: list[np.ndarray | None]
+    replans: list[ReplanView]
     plan_times: np.ndarray
     plan_paths: np.ndarray
     plan_switch: np.ndarray
@@ -88,28 +156,40 @@ class SceneData:
     replan_points: np.ndarray
     paper: np.ndarray | None
     paper_reason: str
+    floor_z: float
     camera: tuple[np.ndarray, np.ndarray]
     _memo: dict = field(default_factory=dict, repr=False)
 
     # sampled on first use: a mission swap only pays for what is on screen
     def cloud(self, k: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """Hypotheses of re-plan ``k``: points (m, float32) and weight colours (uint8)."""
-        if not 0 <= k < len(self.particles) or self.particles[k][0].shape[0] == 0:
+        """Particles of re-plan ``k``: points (m, float32) and weight colours (uint8)."""
+        if not 0 <= k < len(self.replans) or self.replans[k].particles.shape[0] == 0:
             return None
         key = ("cloud", k)
         if key not in self._memo:
-            pos, w = self.particles[k]
-            self._memo[key] = (np.asarray(pos, dtype=np.float32), weight_colors(w))
+            rv = self.replans[k]
+            self._memo[key] = (rv.particles.astype(np.float32), relative_weight_colors(rv.particle_w))
         return self._memo[key]
 
     def candidates(self, k: int) -> np.ndarray | None:
         """Candidate paths of re-plan ``k`` as line segments (float32), None when none."""
-        if not 0 <= k < len(self.candidate_paths) or self.candidate_paths[k] is None:
+        if not 0 <= k < len(self.replans) or self.replans[k].paths.shape[0] == 0:
             return None
         key = ("cand", k)
         if key not in self._memo:
-            self._memo[key] = segments(samples(self.candidate_paths[k], CANDIDATE_SAMPLES)).astype(np.float32)
+            self._memo[key] = segments(samples(self.replans[k].paths, CANDIDATE_SAMPLES)).astype(np.float32)
         return self._memo[key]
+
+    def hypothesis_colors(self, k: int) -> np.ndarray:
+        key = ("hypc", k)
+        if key not in self._memo:
+            self._memo[key] = relative_weight_colors(self.replans[k].hyp_w)
+        return self._memo[key]
+
+    def hypotheses_at(self, k: int, t: float) -> np.ndarray:
+        """The n_L set of re-plan ``k`` moved on to time ``t`` (constant velocity), m, (m, 3)."""
+        rv = self.replans[k]
+        return (rv.hyp_pos + rv.hyp_vel * max(t - rv.t, 0.0)).astype(np.float32)
 
     def plan(self, j: int) -> np.ndarray:
         """Flown plan ``j`` as line segments (float32)."""
@@ -117,6 +197,13 @@ class SceneData:
         if key not in self._memo:
             self._memo[key] = segments(samples(self.plan_paths[j : j + 1], PLAN_SAMPLES)).astype(np.float32)
         return self._memo[key]
+
+    def past_track(self, which: str, i: int) -> np.ndarray:
+        """The flown part of a track up to log row ``i`` (segments, float32)."""
+        p = self.follower_p if which == "follower" else self.leader_p
+        rows = self.track_rows[self.track_rows < i]
+        pts = np.concatenate([p[rows], p[i : i + 1]], axis=0)
+        return segments(pts).astype(np.float32) if pts.shape[0] >= 2 else _empty_segments()
 
     @property
     def t_end(self) -> float:
@@ -135,6 +222,31 @@ class SceneData:
         """The flown plan in force at ``t``, −1 before the first."""
         return int(np.searchsorted(self.plan_times, t + 1e-9, side="right")) - 1
 
+    def key_points(self) -> np.ndarray:
+        """Points a camera must see to show the mission: both tracks and the first plan, m, (N, 3)."""
+        pts = [self.follower_p[self.track_rows], self.leader_p[self.track_rows],
+               self.leader_p[-1:] + self.dock_offset]
+        if self.plan_paths.shape[0]:
+            pts.append(samples(self.plan_paths[:1], 12)[0].astype(np.float32))
+        return np.concatenate(pts, axis=0).astype(np.float64)
+
+
+def _replan_view(rec: "ReplanRecord", particles: tuple[np.ndarray, np.ndarray] | None, *, run: int) -> ReplanView:
+    mask = np.asarray(rec.candidate[run], dtype=bool)
+    slots = np.flatnonzero(mask)
+    paths = np.asarray(rec.paths[run][mask], dtype=np.float64)
+    sel = int(rec.selected[run])
+    where = np.flatnonzero(slots == sel)
+    pos, w = particles if particles is not None else (np.zeros((0, 3)), np.zeros(0))
+    return ReplanView(
+        t=float(rec.t), slots=slots, hyp_pos=np.asarray(rec.leaders[run][mask], dtype=np.float64),
+        hyp_vel=np.asarray(rec.leader_velocities[run][mask], dtype=np.float64),
+        hyp_w=np.asarray(rec.weights[run][mask], dtype=np.float64), paths=paths,
+        intercepts=end_points(paths).astype(np.float32) if paths.shape[0] else np.zeros((0, 3), np.float32),
+        selected=int(where[0]) if where.size else -1,
+        particles=np.asarray(pos, dtype=np.float64), particle_w=np.asarray(w, dtype=np.float64),
+    )
+
 
 def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
     """Arrays for `SceneView` from a `MissionBatch` (no drawing, no messages)."""
@@ -145,15 +257,16 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
     f32 = np.float32
     fp = s["follower_p"].astype(f32)
     lp = s["leader_p"].astype(f32)
+    n = fp.shape[0]
+    track_rows = np.unique(np.linspace(0, max(n - 1, 0), min(TRACK_POINTS, max(n, 1))).round().astype(int))
 
-    particles = list(batch.particles)
-    candidate_paths: list[np.ndarray | None] = []
-    for rec in batch.records:
-        mask = rec.candidate[run]
-        candidate_paths.append(rec.paths[run][mask] if mask.any() else None)
+    parts = list(batch.particles) if run == 0 else []
+    replans = [_replan_view(rec, parts[k] if k < len(parts) else None, run=run) for k, rec in enumerate(batch.records)]
 
     plan_times = np.asarray(batch.path_times[run], dtype=np.float64)
-    flown = np.asarray(batch.paths[run], dtype=np.float64).reshape(-1, PATH_SIZE)
+    flown = np.asarray(batch.paths[run], dtype=np.float64)
+    if flown.ndim == 1:
+        flown = flown.reshape(0, 1) if flown.size == 0 else flown[None]
     if flown.shape[0]:
         sw, has_sw = switch_points(flown)
         replan_points = np.stack([np.interp(plan_times, s["time"], s["follower_p"][:, k]) for k in range(3)], axis=1)
@@ -162,7 +275,7 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
 
     # the paper's own solution, to the same hypothesis as the first selected plan
     paper: np.ndarray | None = None
-    reason = "no plan"
+    reason = "the first re-plan selected no path"
     if batch.records:
         rec = batch.records[0]
         sel = int(rec.selected[run])
@@ -178,44 +291,31 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
             else:
                 reason = str(lit.reason[0])
 
-    f0 = s["follower_p"][0]
-    camera = camera_pose(0.5 * (f0 + s["leader_p"][0]), s["leader_p"][-1], f0)
+    z_all = np.concatenate([fp[:, 2], lp[:, 2]]) if n else np.zeros(1)
+    floor = float(np.floor(np.min(z_all) - FLOOR_BELOW_M)) if z_all.size else 0.0
+
+    f0 = s["follower_p"][0] if n else np.zeros(3)
+    camera = camera_pose(0.5 * (f0 + s["leader_p"][0]), s["leader_p"][-1], f0) if n else (np.ones(3) * 10, np.zeros(3))
+
+    def track(p: np.ndarray) -> np.ndarray:
+        return segments(p[track_rows]).astype(f32) if n >= 2 else _empty_segments()
 
     return SceneData(
-        time=s["time"], follower_p=fp, follower_q=s["follower_q"].astype(f32), leader_p=lp,
+        batch=batch, time=s["time"], follower_p=fp, follower_q=s["follower_q"].astype(f32), leader_p=lp,
         leader_q=s["leader_q"].astype(f32), dock_offset=np.asarray(sc.planner.docking_offset, dtype=f32),
-        r_s=float(sc.planner.r_s), follower_track=_track(fp), leader_track=_track(lp),
-        replan_times=np.array([r.t for r in batch.records], dtype=np.float64), particles=particles,
-        candidate_paths=candidate_paths, plan_times=plan_times, plan_paths=flown, plan_switch=np.asarray(sw, dtype=f32),
+        r_s=float(sc.planner.r_s), track_rows=track_rows, follower_track=track(fp), leader_track=track(lp),
+        replan_times=np.array([r.t for r in batch.records], dtype=np.float64), replans=replans,
+        plan_times=plan_times, plan_paths=flown, plan_switch=np.asarray(sw, dtype=f32),
         plan_has_switch=np.asarray(has_sw, dtype=bool), replan_points=np.asarray(replan_points, dtype=f32),
-        paper=paper, paper_reason=reason, camera=camera,
+        paper=paper, paper_reason=reason, floor_z=floor, camera=camera,
     )
 
 
-def started_inside(batch: "MissionBatch", *, run: int = 0) -> float | None:
-    """The initial separation (m) when the first plan started inside ``R_s``, else None.
-
-    Read from the packed first plan: a plan that starts inside the safety sphere has no
-    phase 1 (``t_i = 0``, ``uhat = 0``) and its phase 2 starts at ``e0``.
-    """
-    if not batch.records:
-        return None
-    rec = batch.records[0]
-    sel = int(rec.selected[run])
-    if sel < 0:
-        return None
-    row = rec.paths[run, sel]
-    if row[I_TI] == 0.0 and not np.any(row[S_UHAT]) and row[I_TF] > 0.0:
-        return float(np.linalg.norm(row[S_P2]))
-    return None
-
-
 def camera_pose(start: np.ndarray, end: np.ndarray, follower_start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """An initial camera position and look-at point (m) for a mission.
+    """A camera position and look-at point (m) for a mission, before its framing is known.
 
     The camera stands back and to the follower's side of the start, above it, looking
-    along the leader's line: near things (the vehicles at t = 0, the candidate fan) are
-    large, and the whole flight, out to the docking point, stays in view.
+    along the leader's line (`workbench.app.camera.frame_points` then fits the distance).
 
     Args:
         start: Where the action starts (e.g. midway between the vehicles at t = 0), m.
@@ -230,8 +330,8 @@ def camera_pose(start: np.ndarray, end: np.ndarray, follower_start: np.ndarray) 
     side = np.array([-axis[1], axis[0], 0.0])  # left of the direction of travel
     if float(np.dot(np.asarray(follower_start) - p0, side)) < 0.0:
         side = -side
-    look_at = p0 + axis * 0.22 * length
-    position = p0 - axis * 0.12 * length + side * 0.42 * length + np.array([0.0, 0.0, 0.26 * length])
+    look_at = p0 + axis * 0.5 * length
+    position = look_at - axis * 0.35 * length + side * 0.8 * length + np.array([0.0, 0.0, 0.45 * length])
     return position, look_at
 
 
@@ -273,6 +373,9 @@ def add_multirotor(
 
 # --- the scene ---------------------------------------------------------------------------
 
+ClickFn = Callable[[str, int, int, Any], None]
+"""Called with (what: "hypothesis" or "intercept", re-plan index, candidate position, client)."""
+
 
 @dataclass
 class SceneView:
@@ -282,16 +385,24 @@ class SceneView:
         server: The viser server drawn on.
         data: The mission on screen (None before the first).
         handles: The scene-node handles by role (tests read their state).
+        layers: Visibility of each toggleable layer (keys of `LAYERS`).
         show_paper: Whether the paper-literal path is visible.
+        on_pick: Called when a hypothesis or an interception point is clicked.
+        t: The time shown, s.
     """
 
     server: viser.ViserServer
     data: SceneData | None = None
     handles: dict[str, Any] = field(default_factory=dict)
+    layers: dict[str, bool] = field(default_factory=lambda: {k: True for k, _ in LAYERS})
     show_paper: bool = False
+    on_pick: ClickFn | None = None
+    t: float = 0.0
+    picked: tuple[int, int] | None = None
     _k: int = -2
     _j: int = -2
     _row: int = -1
+    _ghost: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         sc = self.server.scene
@@ -299,24 +410,34 @@ class SceneView:
         # no shadows: with software WebGL (headless Chromium) they cost ~25 ms a frame
         sc.configure_default_lights(True, cast_shadow=False)
         h = self.handles
-        h["grid"] = sc.add_grid("/ground", width=400.0, height=400.0, plane="xy", cell_size=2.0, section_size=10.0,
-                                infinite_grid=True, fade_distance=220.0, cell_color=(215, 215, 215),
-                                section_color=(165, 165, 165), shadow_opacity=0.0)
+        h["grid"] = sc.add_grid("/ground", width=400.0, height=400.0, plane="xy", cell_size=1.0, section_size=10.0,
+                                infinite_grid=True, fade_distance=160.0, cell_color=(222, 222, 222),
+                                section_color=(170, 170, 170), shadow_opacity=0.0)
         e = _empty_segments()
-        h["leader_track"] = sc.add_line_segments("/tracks/leader", e, LEADER_RGB, thickness=2.0,
-                                                 thickness_units="screen")
-        h["follower_track"] = sc.add_line_segments("/tracks/follower", e, FOLLOWER_RGB, thickness=3.0,
-                                                   thickness_units="screen")
-        h["candidates"] = sc.add_line_segments("/plan/candidates", e, CANDIDATE_RGB, thickness=1.0,
-                                               thickness_units="screen", visible=False)
-        h["plan"] = sc.add_line_segments("/plan/selected", e, PLAN_RGB, thickness=5.0, thickness_units="screen",
-                                         visible=False)
-        h["paper"] = sc.add_line_segments("/plan/paper_literal", e, PAPER_RGB, thickness=2.5,
-                                          thickness_units="screen", visible=False)
+        line = sc.add_line_segments
+        h["ghost"] = line("/tracks/ghost", e, GHOST_RGB, thickness=1.5, thickness_units="screen", visible=False)
+        h["leader_track"] = line("/tracks/leader", e, FUTURE_RGB["leader"], thickness=1.5, thickness_units="screen")
+        h["follower_track"] = line("/tracks/follower", e, FUTURE_RGB["follower"], thickness=1.5,
+                                   thickness_units="screen")
+        h["leader_past"] = line("/tracks/leader_past", e, LEADER_RGB, thickness=3.0, thickness_units="screen")
+        h["follower_past"] = line("/tracks/follower_past", e, FOLLOWER_RGB, thickness=3.5, thickness_units="screen")
+        h["drop_lines"] = line("/tracks/drop_lines", e, (140, 140, 150), thickness=1.0, thickness_units="screen")
+        h["candidates"] = line("/plan/candidates", e, CANDIDATE_RGB, thickness=1.0, thickness_units="screen",
+                               visible=False)
+        # the plan in force on top of the candidate fan: a wide dark outline under a bright line
+        h["plan_outline"] = line("/plan/selected_outline", e, OUTLINE_RGB, thickness=8.0, thickness_units="screen",
+                                 visible=False)
+        h["plan"] = line("/plan/selected", e, PLAN_RGB, thickness=5.0, thickness_units="screen", visible=False)
+        h["paper"] = line("/plan/paper_literal", e, PAPER_RGB, thickness=2.5, thickness_units="screen", visible=False)
         h["switch"] = sc.add_icosphere("/plan/switch", radius=0.22, color=SWITCH_RGB, visible=False)
+        h["intercept_selected"] = sc.add_icosphere("/plan/intercept_selected", radius=0.2, color=PLAN_RGB,
+                                                   visible=False)
+        h["picked"] = sc.add_icosphere("/plan/picked", radius=0.3, color=(255, 60, 60), opacity=0.45, visible=False)
         z = np.zeros((1, 3), np.float32)
-        h["hypotheses"] = sc.add_point_cloud("/hypotheses", z, np.zeros((1, 3), np.uint8), point_size=0.09,
-                                             point_shape="circle", precision="float32", visible=False)
+        h["particles"] = sc.add_point_cloud("/particles", z, np.zeros((1, 3), np.uint8), point_size=0.07,
+                                            point_shape="circle", precision="float32", visible=False)
+        h["hypotheses"] = None  # batched meshes, made per re-plan (their count changes)
+        h["intercepts"] = None
         h["replans"] = sc.add_point_cloud("/tracks/replans", z, REPLAN_RGB, point_size=0.2, point_shape="circle",
                                           precision="float32", visible=False)
         h["safety"] = sc.add_frame("/safety", show_axes=False, visible=False)
@@ -331,22 +452,57 @@ class SceneView:
     def show(self, data: SceneData, t: float) -> None:
         """Swap a whole mission in, shown at time ``t`` (s).  Call inside ``server.atomic()``."""
         h = self.handles
+        previous = self.data
+        if previous is not None and previous.batch.scenario != data.batch.scenario:
+            self._ghost = previous.follower_track
         self.data = data
         self._k = self._j = -2
         self._row = -1
+        self.picked = None
+        h["picked"].visible = False
+        h["grid"].position = (0.0, 0.0, data.floor_z)
         h["leader_track"].points = data.leader_track
         h["follower_track"].points = data.follower_track
+        if self._ghost is not None:
+            h["ghost"].points = self._ghost
         if data.replan_points.shape[0]:
             h["replans"].points = data.replan_points
-            h["replans"].visible = True
-        else:
-            h["replans"].visible = False
         h["safety_fill"].radius = data.r_s
         self._show_paper()
         h["leader"].visible = True
         h["follower"].visible = True
-        h["safety"].visible = True
+        self._apply_layers()
         self.show_time(t)
+
+    def set_layer(self, key: str, visible: bool) -> None:
+        """Show or hide a layer (keys of `LAYERS`); call inside ``server.atomic()``."""
+        if key not in self.layers:
+            raise KeyError(key)
+        self.layers[key] = bool(visible)
+        self._apply_layers()
+
+    def _apply_layers(self) -> None:
+        h, d, on = self.handles, self.data, self.layers
+        have = d is not None
+        for key in ("leader_track", "follower_track", "leader_past", "follower_past"):
+            h[key].visible = have and on["tracks"]
+        h["replans"].visible = have and on["tracks"] and d is not None and d.replan_points.shape[0] > 0
+        h["ghost"].visible = have and on["ghost"] and self._ghost is not None
+        h["safety"].visible = have and on["safety"]
+        h["drop_lines"].visible = have and on["drop_lines"]
+        k = self._k
+        live = have and d is not None and 0 <= k < len(d.replans)
+        h["particles"].visible = live and on["particles"] and d.cloud(k) is not None
+        h["candidates"].visible = live and on["candidates"] and d.candidates(k) is not None
+        for key in ("hypotheses", "intercepts"):
+            if h[key] is not None:
+                h[key].visible = live and on[key]
+        j = self._j
+        in_force = have and d is not None and 0 <= j < d.plan_paths.shape[0]
+        h["plan"].visible = h["plan_outline"].visible = in_force and on["plan"]
+        h["switch"].visible = in_force and on["plan"] and bool(d.plan_has_switch[j])
+        sel = live and d.replans[k].selected >= 0
+        h["intercept_selected"].visible = bool(sel and on["intercepts"])
 
     def set_paper_visible(self, visible: bool) -> None:
         """Show or hide the paper-literal path (call inside ``server.atomic()``)."""
@@ -360,46 +516,93 @@ class SceneView:
             h.points = d.paper
         h.visible = bool(self.show_paper and d is not None and d.paper is not None)
 
+    def _batched(self, key: str, name: str, mesh: tuple[np.ndarray, np.ndarray], pos: np.ndarray,
+                 colors: np.ndarray, k: int) -> None:
+        """(Re)make a clickable batched mesh for re-plan ``k`` (its instance count changes)."""
+        old = self.handles[key]
+        if old is not None:
+            old.remove()
+            self.handles[key] = None
+        if pos.shape[0] == 0:
+            return
+        n = pos.shape[0]
+        handle = self.server.scene.add_batched_meshes_simple(
+            name, mesh[0], mesh[1], batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)).astype(np.float32),
+            batched_positions=pos.astype(np.float32), batched_colors=colors, lod="off", cast_shadow=False,
+            receive_shadow=False, flat_shading=True)
+
+        def clicked(event: Any, what: str = key) -> None:
+            idx = event.instance_index
+            if self.on_pick is not None and idx is not None:
+                self.on_pick("hypothesis" if what == "hypotheses" else "intercept", k, int(idx), event.client)
+
+        handle.on_click(clicked)
+        self.handles[key] = handle
+
     def show_time(self, t: float) -> None:
         """Vehicles, live hypotheses and the plan in force at time ``t`` (s)."""
         d = self.data
         if d is None or d.time.size == 0:
             return
+        self.t = float(t)
         h = self.handles
         i = d.row(t)
         if i != self._row:
             self._row = i
-            h["leader"].position = d.leader_p[i]
+            lp, fp = d.leader_p[i], d.follower_p[i]
+            h["leader"].position = lp
             h["leader"].wxyz = d.leader_q[i]
-            h["follower"].position = d.follower_p[i]
+            h["follower"].position = fp
             h["follower"].wxyz = d.follower_q[i]
-            h["safety"].position = d.leader_p[i] + d.dock_offset
+            h["safety"].position = lp + d.dock_offset
+            h["leader_past"].points = d.past_track("leader", i)
+            h["follower_past"].points = d.past_track("follower", i)
+            floor = np.float32(d.floor_z)
+            drops = np.array([[lp, [lp[0], lp[1], floor]], [fp, [fp[0], fp[1], floor]]], dtype=np.float32)
+            h["drop_lines"].points = drops
         k = d.replan_index(t)
         if k != self._k:
             self._k = k
-            cloud = d.cloud(k)
-            if cloud is not None:
-                h["hypotheses"].points, h["hypotheses"].colors = cloud
-                h["hypotheses"].visible = True
+            if 0 <= k < len(d.replans):
+                rv = d.replans[k]
+                cloud = d.cloud(k)
+                if cloud is not None:
+                    h["particles"].points, h["particles"].colors = cloud
+                cand = d.candidates(k)
+                if cand is not None:
+                    h["candidates"].points = cand
+                self._batched("hypotheses", "/hypotheses", HYP_MESH, d.hypotheses_at(k, t), d.hypothesis_colors(k), k)
+                colors = np.tile(np.array(INTERCEPT_RGB, np.uint8), (rv.intercepts.shape[0], 1))
+                self._batched("intercepts", "/plan/intercepts", INTERCEPT_MESH, rv.intercepts, colors, k)
+                if rv.selected >= 0:
+                    h["intercept_selected"].position = rv.intercepts[rv.selected]
             else:
-                h["hypotheses"].visible = False
-            cand = d.candidates(k)
-            if cand is not None:
-                h["candidates"].points = cand
-                h["candidates"].visible = True
-            else:
-                h["candidates"].visible = False
+                for key in ("hypotheses", "intercepts"):
+                    if h[key] is not None:
+                        h[key].remove()
+                        h[key] = None
+        elif 0 <= k < len(d.replans) and h["hypotheses"] is not None:
+            h["hypotheses"].batched_positions = d.hypotheses_at(k, t)
         j = d.plan_index(t)
         if j != self._j:
             self._j = j
             if 0 <= j < d.plan_paths.shape[0]:
-                h["plan"].points = d.plan(j)
-                h["plan"].visible = True
+                h["plan"].points = h["plan_outline"].points = d.plan(j)
                 if d.plan_has_switch[j]:
                     h["switch"].position = d.plan_switch[j]
-                    h["switch"].visible = True
-                else:
-                    h["switch"].visible = False
-            else:
-                h["plan"].visible = False
-                h["switch"].visible = False
+        if self.picked is not None and self.picked[0] != k:
+            self.picked = None
+            h["picked"].visible = False
+        self._apply_layers()
+
+    def mark_pick(self, k: int, m: int | None) -> None:
+        """Ring the picked candidate's interception point (None clears); call inside ``server.atomic()``."""
+        d = self.data
+        h = self.handles["picked"]
+        if d is None or m is None or not 0 <= k < len(d.replans) or not 0 <= m < d.replans[k].intercepts.shape[0]:
+            self.picked = None
+            h.visible = False
+            return
+        self.picked = (k, m)
+        h.position = d.replans[k].intercepts[m]
+        h.visible = True

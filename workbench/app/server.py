@@ -1,34 +1,56 @@
-"""The workbench server: controls, the latest-value-wins mission worker, playback.
+"""The workbench server: the panel, the latest-value-wins mission worker, camera and playback.
 
 One `Workbench` per viser server, no global state.  GUI values live on the server
 (viser keeps every tab in sync) and so does the scene, so two browser tabs always show
-the same thing.  Every control change builds a validated `Scenario` and hands it to a
-single worker thread that only ever computes the most recent request; the new scene is
-swapped in inside ``server.atomic()`` and flushed.  Anything that goes wrong becomes a
-notification in every tab (and one log line), never a traceback, and the last good
-scene stays up.
+the same thing.  Every accepted control change (`workbench.app.controls`) yields a
+validated `Scenario`, handed to a single worker thread that only ever computes the most
+recent request; the new scene is swapped in inside ``server.atomic()`` and flushed.
+Every mission the engine flies is drawn (with a warning saying what is unusual about
+it); only a mission that could not be computed is refused, with a notification in
+every tab and one log line, never a traceback, and the last good scene stays up.
+Refused control values are reported and logged one line each.
 """
 
 from __future__ import annotations
 
 import contextlib
+import html
 import io
 import logging
-import math
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Generic, Iterator, Literal, Sequence, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Generic, Iterator, TypeVar
 
 import numpy as np
 import viser
 
-from workbench.app.panel_plots import metrics_markdown, panel_figures, verdict_text
-from workbench.app.scene import SceneView, build_scene_data, camera_pose, started_inside
+from workbench.app import camera as cam
+from workbench.app.controls import (
+    CONTROL_BY_LABEL,
+    CONTROLS,
+    ESTIMATOR_FOLDER,
+    KEY_FOLDER,
+    MISSION_FOLDER,
+    PLANNER_FOLDER,
+    START_FOLDER,
+    Control,
+    ControlPanel,
+    control_value,
+    describe_fields,
+    modified_fields,
+)
+from workbench.app.inspection import candidate_details, mission_warnings, replan_table, status_line
+from workbench.app.legend import legend_html, status_html
+from workbench.app.panel_plots import metrics_markdown
+from workbench.app.scene import LAYERS, SceneView, build_scene_data
+from workbench.app.timeline import SPEEDS, Timeline
+from workbench.app.webclient import defer_plotly, install_client_script, send_plotly
 from workbench.errors import WorkbenchError
-from workbench.scenario import PRESET_DIR, Scenario, ScenarioError, field_docs
+from workbench.figures import PANEL_TABS, PANEL_TITLES, Comparisons, comparison_runs, panel_figures
+from workbench.scenario import PRESET_DIR, Scenario, ScenarioError
 
 if TYPE_CHECKING:
     from workbench.mission.runner import MissionBatch
@@ -37,66 +59,15 @@ log = logging.getLogger("workbench.app")
 
 T = TypeVar("T")
 DEFAULTS_LABEL = "(built-in defaults)"
+MODIFIED = " (modified)"
+APP_NAME = "Aerial Docking Workbench"
 RECORD_PARTICLES = 400
 PLOT_DELAY_S = 0.5
 """Plots are recomputed once the controls have been still this long, s."""
-SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
+CAMERA_MODES = ("Whole mission", "Follow leader", "Follow follower")
 
-
-# --- controls -------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class ControlSpec:
-    """A GUI control bound to one scenario field.
-
-    Attributes:
-        label: The label the user sees (and tests look up).
-        section, key: The scenario field (``leader.speed`` means |leader.velocity|).
-        kind: ``slider``, ``int`` (integer slider), ``number`` (integer box) or ``dropdown``.
-        lo, hi, step: Slider range; ``options`` for dropdowns.
-        folder: The panel folder it sits in.
-    """
-
-    label: str
-    section: str
-    key: str
-    kind: Literal["slider", "int", "number", "dropdown"]
-    folder: str
-    lo: float = 0.0
-    hi: float = 1.0
-    step: float = 1.0
-    options: tuple[str, ...] = ()
-
-
-KEY_FOLDER = "Key parameters"
-MORE_FOLDER = "Planner & estimator"
-MISSION_FOLDER = "Mission"
-
-CONTROLS: tuple[ControlSpec, ...] = (
-    ControlSpec("w1", "planner", "w1", "slider", KEY_FOLDER, 0.05, 10.0, 0.05),
-    ControlSpec("w2", "planner", "w2", "slider", KEY_FOLDER, 0.05, 10.0, 0.05),
-    ControlSpec("R_s", "planner", "r_s", "slider", KEY_FOLDER, 0.1, 10.0, 0.05),
-    ControlSpec("Leader speed", "leader", "speed", "slider", KEY_FOLDER, 0.0, 15.0, 0.1),
-    ControlSpec("Noise", "estimator", "noise", "slider", KEY_FOLDER, 0.0, 5.0, 0.05),
-    ControlSpec("q", "planner", "q", "slider", MORE_FOLDER, 0.05, 10.0, 0.05),
-    ControlSpec("c", "planner", "c", "slider", MORE_FOLDER, 0.0, 10.0, 0.05),
-    ControlSpec("n_L max", "estimator", "n_l_max", "int", MORE_FOLDER, 1, 200, 1),
-    ControlSpec("Estimator", "estimator", "kind", "dropdown", MORE_FOLDER, options=("filter", "paper")),
-    ControlSpec("Seed", "mission", "seed", "number", MISSION_FOLDER, 0, 2**31 - 1, 1),
-    ControlSpec("Strategy", "mission", "strategy", "dropdown", MISSION_FOLDER,
-                options=("greedy", "naive", "no-replan")),
-    ControlSpec("Re-plan period", "mission", "replan_period", "slider", MISSION_FOLDER, 0.2, 5.0, 0.1),
-)
-CONTROL_BY_LABEL = {c.label: c for c in CONTROLS}
-
-
-def control_value(scenario: Scenario, spec: ControlSpec) -> Any:
-    """The value a control shows for a scenario."""
-    if spec.section == "leader" and spec.key == "speed":
-        return float(np.linalg.norm(scenario.leader.velocity))
-    value = getattr(getattr(scenario, spec.section), spec.key)
-    return float(value) if spec.kind == "slider" else value
+__all__ = ["CONTROLS", "CONTROL_BY_LABEL", "DEFAULTS_LABEL", "LatestWorker", "Workbench", "control_value",
+           "iter_labels", "SPEEDS"]
 
 
 # --- latest-value-wins worker ---------------------------------------------------------------
@@ -171,6 +142,7 @@ class LatestWorker(Generic[T]):
                     self._cond.notify_all()
 
 
+
 @dataclass(frozen=True)
 class _Request:
     scenario: Scenario
@@ -186,6 +158,7 @@ class _Request:
 class _Stats:
     runs: int = 0
     drawn_seq: int = 0
+    plotted_seq: int = 0
     flush_ms: deque = field(default_factory=lambda: deque(maxlen=1000))
     mission_ms: deque = field(default_factory=lambda: deque(maxlen=1000))  # run_missions alone
     # (wall-clock s) when each drawn request was made and when its scene was flushed
@@ -201,8 +174,9 @@ class Workbench:
         host, port: Where to serve (viser may pick the next free port).
         preset_dir: Directory listed in the preset dropdown (default ``presets/``).
         warm_up: Run one mission before serving (numba compiles on first use).
-        plots: Compute the panel plots after each run.
+        plots: Compute the panel plots (and the comparison runs) after each run.
         plot_delay: Recompute the plots once the controls have been still this long, s.
+        reject_delay: A refused control value is reported once it has stood this long, s.
     """
 
     def __init__(
@@ -216,6 +190,7 @@ class Workbench:
         warm_up: bool = True,
         plots: bool = True,
         plot_delay: float = PLOT_DELAY_S,
+        reject_delay: float | None = None,
     ) -> None:
         self.preset_dir = Path(preset_dir) if preset_dir is not None else PRESET_DIR
         self._state_lock = threading.RLock()
@@ -226,35 +201,43 @@ class Workbench:
         self._uploaded: dict[str, Scenario] = {}
         self.notifications: deque[tuple[str, str, str]] = deque(maxlen=200)
         self.last_error: str | None = None
+        self.warnings: list[str] = []
         self.last_download: tuple[str, bytes] | None = None
         self.drawn_scenario: Scenario | None = None
         self.batch: MissionBatch | None = None  # the mission on screen
+        self.previous: MissionBatch | None = None  # the one before the last change (the ghost)
         self.others: tuple[MissionBatch, ...] = ()  # its comparison runs (other strategies), once plotted
+        self.comparisons: Comparisons | None = None
         self._others_of: MissionBatch | None = None
         self.last_snapshot_error: str | None = None
         self.stats = _Stats()
         self._drawn_cond = threading.Condition()
-        self._playing = False
-        self._play_thread: threading.Thread | None = None
         self._closing = threading.Event()
+        self.camera_mode: dict[int, str] = {}  # per tab: "free", "leader" or "follower"
+        self._notified_warnings: tuple[str, ...] = ()
+        self.picked: tuple[int, int] | None = None  # (re-plan, slot) shown in Inspect
 
         base, label = self._initial_scenario(preset, scenario)
-        self._base = base
-        self._leader_dir = _direction(base.leader.velocity)
+        self._base = base  # the preset (or file) the controls started from
+        self._base_label = label
         if warm_up:
             self._warm_up(base)
 
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; `serve` prints the URL
             self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        install_client_script(self.server)  # the tab title, keyboard, plot cursor (client.js)
+        defer_plotly(self.server)
         self.server.gui.configure_theme(control_width="large", show_share_button=False, show_logo=False,
                                         brand_color=(31, 111, 209))
-        self.server.gui.set_panel_label("Aerial Docking Workbench")
-        self.scene = SceneView(self.server)
-        self._build_gui(base, label)
-        self._set_camera(base, move_clients=False)
+        self.server.gui.set_panel_label(APP_NAME)
+        self.scene = SceneView(self.server, on_pick=self._on_pick)
+        kw = {} if reject_delay is None else {"reject_delay": reject_delay}
+        self._build_gui(base, label, **kw)
+        self._set_initial_camera(base)
         self._worker: LatestWorker[_Request] = LatestWorker(self._run_request)
         self.server.on_client_connect(self._on_connect)
-        self._submit("start", move_camera=True)
+        self.server.on_client_disconnect(lambda client: self.camera_mode.pop(client.client_id, None))
+        self._submit(base, "start", move_camera=True)
 
     # --- lifecycle -----------------------------------------------------------------------
     @property
@@ -266,9 +249,8 @@ class Workbench:
     def stop(self) -> None:
         """Stop playback, the worker and the server."""
         self._closing.set()
-        self._playing = False
-        if self._play_thread is not None:
-            self._play_thread.join(2.0)
+        self.timeline.stop()
+        self.panel.stop()
         self._worker.stop()
         with contextlib.redirect_stdout(io.StringIO()):  # "(viser) Server stopped"
             self.server.stop()
@@ -285,8 +267,13 @@ class Workbench:
         return self._worker.dropped
 
     def wait_idle(self, timeout: float = 30.0) -> bool:
-        """Block until every requested mission has been computed and drawn."""
-        return self._worker.wait_idle(timeout)
+        """Block until every requested mission has been computed and drawn (refusals reported)."""
+        deadline = time.monotonic() + timeout
+        while self.panel.pending_rejections():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.02)
+        return self._worker.wait_idle(max(deadline - time.monotonic(), 0.0))
 
     def wait_drawn(self, seq: int, timeout: float = 30.0) -> bool:
         """Block until the request ``seq`` (or a newer one) has been drawn."""
@@ -317,24 +304,18 @@ class Workbench:
         files = sorted(p.stem for p in self.preset_dir.glob("*.toml"))
         return [DEFAULTS_LABEL, *files, *self._uploaded]
 
+    @property
+    def controls(self) -> dict[str, Any]:
+        """The control handles by label (with its unit, e.g. ``R_s (m)``)."""
+        return self.panel.handles
+
     def scenario_from_controls(self) -> Scenario:
-        """The scenario the controls describe (the loaded preset plus every control); validated."""
-        data: dict[str, dict[str, Any]] = {}
-        for spec in CONTROLS:
-            value = self.controls[spec.label].value
-            if spec.kind == "slider":
-                value = round(float(value), 6)  # 0.30000000000000004 from the browser is 0.3
-            elif spec.kind in ("int", "number"):
-                value = int(round(float(value)))
-            if spec.section == "leader" and spec.key == "speed":
-                data.setdefault("leader", {})["velocity"] = [float(x) for x in self._leader_dir * value]
-                continue
-            data.setdefault(spec.section, {})[spec.key] = value
-        return Scenario.from_dict(data, base=self._base)
+        """The scenario in use: the loaded preset with every accepted control change."""
+        return self.panel.current
 
     def set_control(self, label: str, value: Any) -> None:
-        """Set a control as if the user had moved it (runs its callback)."""
-        self.controls[label].value = value
+        """Set a control as if the user had typed ``value`` (runs its callback; label with or without unit)."""
+        self.panel.handle(label).value = value
 
     def load_scenario(self, scenario: Scenario, *, label: str | None = None) -> None:
         """Make ``scenario`` the base, set every control from it and re-run."""
@@ -342,28 +323,19 @@ class Workbench:
             self._suppress += 1
             try:
                 self._base = scenario
-                self._leader_dir = _direction(scenario.leader.velocity)
-                for spec in CONTROLS:
-                    handle = self.controls[spec.label]
-                    value = control_value(scenario, spec)
-                    if spec.kind in ("slider", "int"):
-                        if value < handle.min:
-                            handle.min = type(handle.min)(math.floor(value))
-                        if value > handle.max:
-                            handle.max = type(handle.max)(math.ceil(value))
-                    handle.value = value
-                self.gui_preset_info.content = _describe(scenario)
                 if label is not None:
-                    names = self.preset_names()
-                    if list(self._preset.options) != names:
-                        self._preset.options = names
-                    self._preset.value = label
+                    self._base_label = label
+                self.panel.show(scenario)
+                self.gui_name.value = scenario.name or (label or "scenario")
+                self._show_preset_state(scenario)
             finally:
                 self._suppress -= 1
-        self._submit("preset", move_camera=True)
+        self._submit(scenario, "preset", move_camera=True)
 
     def load_preset(self, name: str) -> None:
         """Load a dropdown entry (a preset name, an uploaded file or the defaults)."""
+        if name.endswith(MODIFIED):
+            return  # the entry that marks the controls as changed: nothing to load
         if name == DEFAULTS_LABEL:
             sc = Scenario()
         elif name in self._uploaded:
@@ -372,6 +344,10 @@ class Workbench:
             sc = Scenario.load(self.preset_dir / f"{name}.toml")
         self.load_scenario(sc, label=name)
 
+    def reset_to_preset(self) -> None:
+        """Throw away every control change: back to the preset (or file) loaded last."""
+        self.load_scenario(self._base, label=self._base_label)
+
     def load_preset_text(self, text: str | bytes, *, filename: str = "uploaded.toml") -> bool:
         """Validate and load an uploaded preset; on error notify (naming the bad key) and keep the scene."""
         try:
@@ -379,98 +355,132 @@ class Workbench:
                 text = text.decode("utf-8")
             sc = Scenario.from_toml(text, source=filename)
         except UnicodeDecodeError:
-            self._notify("Preset rejected", f"{filename} is not a UTF-8 text (TOML) file.")
+            self._reject_upload(filename, f"{filename} is not a UTF-8 text (TOML) file")
             return False
         except ScenarioError as exc:
-            self._notify("Preset rejected", f"{filename}: {exc}")
+            self._reject_upload(filename, f"{filename}: {exc}")
             return False
         label = f"uploaded: {filename}"
         self._uploaded[label] = sc
         self.load_scenario(sc, label=label)
+        self._notify("Preset loaded", f"{filename}: valid; its mission is being flown.", color="green")
         return True
 
+    def _reject_upload(self, filename: str, message: str) -> None:
+        log.warning("workbench: rejected preset file: %s", message)
+        self._notify("Preset rejected", message + ". Nothing was changed.")
+
     def preset_toml(self) -> tuple[str, bytes]:
-        """The current scenario as a preset file: (filename, TOML bytes)."""
-        sc = self.scenario_from_controls()
-        stem = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in (sc.name or "scenario"))
+        """The scenario in use as a preset file named by the Name box: (filename, TOML bytes)."""
+        name = str(self.gui_name.value).strip() or "scenario"
+        sc = replace(self.scenario_from_controls(), name=name)
+        stem = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in name)
         return f"{stem}.toml", sc.to_toml().encode("utf-8")
 
+    def _show_preset_state(self, scenario: Scenario) -> None:
+        """The preset line and the dropdown's "(modified)" entry, for the scenario in use."""
+        changed = modified_fields(scenario, self._base)
+        base = self._base_label
+        names = self.preset_names()
+        if changed:
+            marker = base + MODIFIED
+            names = [*names, marker]
+            text = (f'<div style="min-height:3.9em;font-size:12px;padding:0 10px"><b>{html.escape(base)}</b> '
+                    f'<span style="color:#8a5a00">(modified: {html.escape(describe_fields(changed))})</span>'
+                    "<br>Reset to preset restores it; choosing the preset again reloads it.</div>")
+        else:
+            marker = base
+            desc = html.escape(self._base.description or "")
+            text = f'<div style="min-height:3.9em;font-size:12px;padding:0 10px;color:#333">{desc}</div>'
+        self._suppress += 1
+        try:
+            if list(self._preset.options) != names:
+                self._preset.options = names
+            if self._preset.value != marker:
+                self._preset.value = marker
+            if self.gui_preset_info.content != text:
+                self.gui_preset_info.content = text
+        finally:
+            self._suppress -= 1
+
     # --- GUI ----------------------------------------------------------------------------------
-    def _build_gui(self, base: Scenario, label: str) -> None:
+    def _build_gui(self, base: Scenario, label: str, **panel_kw: Any) -> None:
         gui = self.server.gui
-        docs = field_docs()
-        self.gui_verdict = gui.add_markdown("*computing the first mission…*")
-        self.gui_status = gui.add_markdown("")
-        self.controls: dict[str, Any] = {}
-        folders: dict[str, Any] = {}
-        for spec in CONTROLS:
-            if spec.folder not in folders:
-                folders[spec.folder] = gui.add_folder(spec.folder)
-            with folders[spec.folder]:
-                self.controls[spec.label] = self._add_control(spec, base, docs)
-        with folders[MISSION_FOLDER]:
+        # reserved space for the verdict and warnings: the controls below never jump
+        self.gui_status = gui.add_html(status_html([("muted", "computing the first mission…")]))
+        folders = {KEY_FOLDER: gui.add_folder(KEY_FOLDER)}
+        with gui.add_folder("Timeline"):
+            self.timeline = Timeline(gui, show=self._show_time, t_end=self._t_end, replan_times=self._replan_times)
+        with gui.add_folder("View"):
+            self.gui_camera = gui.add_button_group(
+                "Camera", CAMERA_MODES,
+                hint="Whole mission: fit it from the current direction. Follow: keep a vehicle in the middle.")
+            self.gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
+                                                 hint="The default view of the whole mission; stops following")
+            self.gui_layers = {key: gui.add_checkbox(text, initial_value=True, hint=f"Show {text.lower()}")
+                               for key, text in LAYERS}
             self.gui_paper = gui.add_checkbox("Show paper-literal path", initial_value=False,
                                               hint="The paper's own (uncorrected) solution from the start, "
                                                    "to the first plan's hypothesis")
-        for spec in CONTROLS:
-            self.controls[spec.label].on_update(self._guard(self._on_control))
-        self.gui_paper.on_update(self._guard(self._on_paper))
-
-        with gui.add_folder("Playback"):
-            self.gui_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
-            self.gui_time = gui.add_slider("Time (s)", min=0.0, max=10.0, step=0.02, initial_value=0.0)
-            self.gui_speed = gui.add_dropdown("Speed", SPEEDS, initial_value="1x")
-        self.gui_play.on_click(self._guard(self._on_play))
-        self.gui_time.on_update(self._guard(self._on_time))
-
+        for name in (PLANNER_FOLDER, ESTIMATOR_FOLDER, START_FOLDER, MISSION_FOLDER):
+            folders[name] = gui.add_folder(name, expand_by_default=name in (PLANNER_FOLDER,))
+        self.panel = ControlPanel(gui, base, on_change=self._on_control, on_reject=self._on_reject,
+                                  folders=folders, **panel_kw)
+        with gui.add_folder("Inspect"):
+            self.gui_pick = gui.add_markdown("*click a diamond (hypothesis) or a grey ball (its interception "
+                                             "point) in the 3-D view*")
         with gui.add_folder("Presets"):
             self._preset = gui.add_dropdown("Preset", self.preset_names(), initial_value=label)
-            self.gui_preset_info = gui.add_markdown(_describe(base))
+            self.gui_preset_info = gui.add_html("")
+            self.gui_reset = gui.add_button("Reset to preset", icon=viser.Icon.ARROW_BACK_UP,
+                                            hint="Undo every change since the preset (or file) was loaded")
+            self.gui_name = gui.add_text("Name", initial_value=base.name or label,
+                                         hint="The name written into the saved preset and its file name")
             self.gui_save = gui.add_button("Save preset", icon=viser.Icon.DOWNLOAD,
-                                           hint="Download the current settings as a TOML preset")
+                                           hint="Download the settings in use as a TOML preset")
             self.gui_upload = gui.add_upload_button("Load preset file", icon=viser.Icon.UPLOAD, mime_type=".toml",
                                                     hint="Upload a TOML preset; it is validated before use")
-        self._preset.on_update(self._guard(self._on_preset))
-        self.gui_save.on_click(self._guard(self._on_save))
-        self.gui_upload.on_upload(self._guard(self._on_upload))
-
         with gui.add_folder("Export"):
             self.gui_snapshot = gui.add_button(
                 "Snapshot", icon=viser.Icon.CAMERA,
                 hint="Download a zip: your 3-D view, every figure (HTML/PNG/SVG), scenario, metrics, recording")
+        self._show_preset_state(base)
+
+        self.gui_paper.on_update(self._guard(self._on_paper))
+        for key, box in self.gui_layers.items():
+            box.on_update(self._guard(lambda event, k=key: self._on_layer(k)))
+        self.gui_camera.on_click(self._guard(self._on_camera))
+        self.gui_reset_view.on_click(self._guard(lambda event: self.reset_view(event.client)))
+        self._preset.on_update(self._guard(self._on_preset))
+        self.gui_reset.on_click(self._guard(lambda event: self.reset_to_preset()))
+        self.gui_save.on_click(self._guard(self._on_save))
+        self.gui_upload.on_upload(self._guard(self._on_upload))
         self.gui_snapshot.on_click(self._guard(self._on_snapshot))
 
-        panel = gui.add_panel()
-        with panel.add_tab("Plots", viser.Icon.CHART_LINE):
-            import plotly.graph_objects as go
+        # the figures, the re-plan table and the metrics: a panel on the left
+        import plotly.graph_objects as go
 
-            self.plots = {
-                key: gui.add_plotly(go.Figure(), aspect=1.15, config={"displayModeBar": False})
-                for key in ("xy", "snap", "relative", "limits")
-            }
-        with panel.add_tab("Metrics", viser.Icon.LIST_NUMBERS):
+        side = gui.add_panel()
+        self.plots: dict[str, Any] = {}
+        for tab, keys in PANEL_TABS.items():
+            with side.add_tab(tab, viser.Icon.CHART_LINE if tab == "Plots" else viser.Icon.BOOK):
+                for key in keys:
+                    self.plots[key] = gui.add_plotly(go.Figure(), aspect=1.15, config={"displayModeBar": False})
+        with side.add_tab("Re-plans", viser.Icon.TABLE):
+            self.gui_table = gui.add_markdown("")
+        with side.add_tab("Metrics", viser.Icon.LIST_NUMBERS):
             self.gui_metrics = gui.add_markdown("")
-            self.gui_legend = gui.add_markdown(_LEGEND)
         gui.main_panel.dock_right()
-        gui.main_panel.set_width(340)
-        panel.dock_left()
-        panel.set_width(360)
+        gui.main_panel.set_width(350)
+        side.dock_left()
+        side.set_width(360)
 
-    def _add_control(self, spec: ControlSpec, base: Scenario, docs: dict) -> Any:
-        gui = self.server.gui
-        value = control_value(base, spec)
-        hint = _hint(spec, docs)
-        if spec.kind == "slider":
-            lo, hi = min(spec.lo, math.floor(value)), max(spec.hi, math.ceil(value))
-            return gui.add_slider(spec.label, min=float(lo), max=float(hi), step=spec.step, initial_value=float(value),
-                                  hint=hint)
-        if spec.kind == "int":
-            lo, hi = min(int(spec.lo), int(value)), max(int(spec.hi), int(value))
-            return gui.add_slider(spec.label, min=lo, max=hi, step=1, initial_value=int(value), hint=hint)
-        if spec.kind == "number":
-            return gui.add_number(spec.label, initial_value=int(value), min=int(spec.lo), max=int(spec.hi), step=1,
-                                  hint=hint)
-        return gui.add_dropdown(spec.label, spec.options, initial_value=str(value), hint=hint)
+        # the legend floats over the 3-D view (bottom right of the canvas)
+        legend = gui.add_panel()
+        with legend.add_tab("Legend", viser.Icon.INFO_CIRCLE):
+            self.gui_legend = gui.add_html(legend_html(replan_time=None, n_l=None, n_particles=0, t=None))
+        legend.float(x=-12, y=-12, width=300)
+        self.legend_panel = legend
 
     def _guard(self, fn: Callable[[viser.GuiEvent], None]) -> Callable[[viser.GuiEvent], None]:
         """A GUI callback that turns every error into a notification (no traceback)."""
@@ -479,6 +489,7 @@ class Workbench:
             try:
                 fn(event)
             except WorkbenchError as exc:
+                log.warning("workbench: rejected setting: %s", exc)
                 self._notify("Invalid setting", str(exc))
             except Exception as exc:
                 log.warning("workbench UI callback failed: %s: %s", type(exc).__name__, exc)
@@ -488,18 +499,22 @@ class Workbench:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         try:
+            send_plotly(client)
             if self.last_error:
                 client.add_notification(title="Last change not applied", body=self.last_error, color="yellow",
                                         auto_close_seconds=8.0)
         except Exception as exc:
             log.warning("workbench: client connect: %s", exc)
 
-    def _on_control(self, event: viser.GuiEvent) -> None:
+    def _on_control(self, scenario: Scenario, label: str) -> None:
         with self._state_lock:
             if self._suppress:
                 return
-            label = getattr(event.target, "label", "control")
-            self._submit(label)
+            self._show_preset_state(scenario)
+        self._submit(scenario, label)
+
+    def _on_reject(self, title: str, message: str) -> None:
+        self._notify(title, message)
 
     def _on_paper(self, event: viser.GuiEvent) -> None:
         with self._draw_lock:
@@ -510,6 +525,13 @@ class Workbench:
         if self.gui_paper.value and d is not None and d.paper is None:
             self._notify("No paper-literal path", d.paper_reason or "the paper's system has no solution here",
                          color="yellow")
+        self._refresh_status()
+
+    def _on_layer(self, key: str) -> None:
+        with self._draw_lock:
+            with self.server.atomic():
+                self.scene.set_layer(key, bool(self.gui_layers[key].value))
+            self.server.flush()
 
     def _on_preset(self, event: viser.GuiEvent) -> None:
         with self._state_lock:
@@ -545,9 +567,11 @@ class Workbench:
         if batch is None:
             self._notify_one(client, "Snapshot", "No mission to snapshot yet.", color="yellow")
             return None
-        others = self.others if self._others_of is batch else ()
         note = self._notify_one(client, "Snapshot", "Building the snapshot (figures, images, recording)…",
                                 color="blue", loading=True, auto_close=None)
+        comparisons = self.comparisons if self._others_of is batch else None
+        if comparisons is None:  # the plots have not caught up yet: fly the comparisons now
+            comparisons = comparison_runs(batch.scenario)
         problems: list[str] = []
         view_png = None
         if client is not None:
@@ -557,7 +581,7 @@ class Workbench:
             except Exception as exc:
                 problems.append(f"3-D view not captured ({type(exc).__name__}: {exc})")
         try:
-            data = snapshot_zip(batch, view_png=view_png, others=others)
+            data = snapshot_zip(batch, view_png=view_png, others=comparisons.others, comparisons=comparisons)
         except Exception as exc:
             log.warning("workbench snapshot failed: %s: %s", type(exc).__name__, exc)
             self.last_snapshot_error = f"{type(exc).__name__}: {exc}"
@@ -567,6 +591,7 @@ class Workbench:
         problems += _zip_notices(data)
         self.last_download = ("snapshot.zip", data)
         self.last_snapshot_error = "; ".join(problems) or None
+        self.last_snapshot_comparisons = comparisons
         self._close_note(note)
         if client is not None:
             client.send_file_download("snapshot.zip", data, save_immediately=True)
@@ -606,69 +631,170 @@ class Workbench:
         f = event.target.value
         self.load_preset_text(f.content, filename=f.name or "uploaded.toml")
 
-    # --- playback ----------------------------------------------------------------------------
-    def _on_time(self, event: viser.GuiEvent) -> None:
-        with self._draw_lock:
-            with self.server.atomic():
-                self.scene.show_time(float(self.gui_time.value))
-            self.server.flush()
+    # --- time --------------------------------------------------------------------------------
+    @property
+    def gui_time(self) -> Any:
+        return self.timeline.time
 
-    def _on_play(self, event: viser.GuiEvent) -> None:
-        self.set_playing(not self._playing)
+    @property
+    def gui_play(self) -> Any:
+        return self.timeline.play
+
+    @property
+    def gui_speed(self) -> Any:
+        return self.timeline.speed
 
     def set_playing(self, playing: bool) -> None:
-        """Start or pause playback (from the start again when at the end).
+        """Start or pause playback (from the start again when at the end)."""
+        self.timeline.set_playing(playing)
 
-        Pausing returns once the playback thread has made its last step.
-        """
-        with self._state_lock:
-            if playing == self._playing:
-                return
-            self._playing = playing
-            self.gui_play.label = "Pause" if playing else "Play"
-            self.gui_play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
-            previous = self._play_thread
-            if playing:
-                d = self.scene.data
-                if d is not None and self.gui_time.value >= d.t_end - 1e-6:
-                    self.gui_time.value = 0.0
-                self._play_thread = threading.Thread(target=self._play_loop, name="workbench-playback", daemon=True)
-                self._play_thread.start()
-        if not playing and previous is not None and previous is not threading.current_thread():
-            previous.join(2.0)
+    def _t_end(self) -> float:
+        d = self.scene.data
+        return d.t_end if d is not None else 0.0
 
-    def _play_loop(self) -> None:
-        last = time.perf_counter()
-        me = threading.current_thread()
-        while self._playing and self._play_thread is me and not self._closing.is_set():
-            time.sleep(1.0 / 30.0)
-            if not self._playing or self._play_thread is not me:
-                return
-            now = time.perf_counter()
-            speed = float(str(self.gui_speed.value).rstrip("x"))
-            try:
-                d = self.scene.data
-                t_end = d.t_end if d is not None else 0.0
-                t = min(float(self.gui_time.value) + (now - last) * speed, t_end)
-                self.gui_time.value = round(t, 3)  # its callback moves the scene
-                if t >= t_end:
-                    self.set_playing(False)
-            except Exception as exc:
-                log.warning("workbench playback: %s: %s", type(exc).__name__, exc)
-                self.set_playing(False)
-            last = now
+    def _replan_times(self) -> np.ndarray:
+        d = self.scene.data
+        return d.replan_times if d is not None else np.zeros(0)
+
+    def _show_time(self, t: float) -> None:
+        with self._draw_lock:
+            d = self.scene.data
+            k_before = self.scene._k
+            with self.server.atomic():
+                self.scene.show_time(t)
+                if d is not None and self.scene._k != k_before:
+                    self._show_replan(d, self.scene._k, t)
+                self._follow(t)
+            self.server.flush()
+
+    def _show_replan(self, d: Any, k: int, t: float) -> None:
+        """The legend's time stamps and the Inspect details for re-plan ``k`` (inside atomic)."""
+        rv = d.replans[k] if 0 <= k < len(d.replans) else None
+        self.gui_legend.content = legend_html(
+            replan_time=rv.t if rv is not None else None, n_l=int(rv.slots.shape[0]) if rv is not None else None,
+            n_particles=int(rv.particles.shape[0]) if rv is not None else 0, t=t)
+        if rv is not None and rv.selected >= 0 and (self.picked is None or self.picked[0] != k):
+            self._inspect(d, k, int(rv.slots[rv.selected]), picked=False)
+
+    # --- inspection ---------------------------------------------------------------------------
+    def _on_pick(self, what: str, k: int, m: int, client: Any) -> None:
+        d = self.scene.data
+        if d is None or not 0 <= k < len(d.replans) or not 0 <= m < d.replans[k].slots.shape[0]:
+            return
+        with self._draw_lock:
+            with self.server.atomic():
+                self.scene.mark_pick(k, m)
+                self._inspect(d, k, int(d.replans[k].slots[m]), picked=True, what=what)
+            self.server.flush()
+
+    def inspect(self, k: int, m: int) -> str:
+        """Show candidate ``m`` (position among re-plan ``k``'s candidates) in Inspect, as a click would."""
+        self._on_pick("intercept", k, m, None)
+        return self.gui_pick.content
+
+    def _inspect(self, d: Any, k: int, slot: int, *, picked: bool, what: str = "") -> None:
+        head = (f"**Picked** {what} of re-plan #{k}" if picked
+                else f"*The selected candidate of re-plan #{k} (click another in the 3-D view)*")
+        self.picked = (k, slot) if picked else None
+        self.gui_pick.content = head + "\n\n" + candidate_details(d.batch, k, slot)
+        self.gui_table.content = replan_table(d.batch, current=k)
+
+    # --- camera ------------------------------------------------------------------------------
+    def _client_view(self, client: viser.ClientHandle) -> cam.View | None:
+        c = client.camera
+        try:
+            return cam.View(position=np.asarray(c.position, float), look_at=np.asarray(c.look_at, float),
+                            fov=float(c.fov), aspect=float(c.aspect))
+        except (AssertionError, ZeroDivisionError):  # the tab has not reported its camera yet
+            return None
+
+    def _apply_view(self, client: viser.ClientHandle, view: cam.View) -> None:
+        try:
+            with client.atomic():
+                client.camera.up_direction = (0.0, 0.0, 1.0)
+                client.camera.position = tuple(float(x) for x in view.position)
+                client.camera.look_at = tuple(float(x) for x in view.look_at)
+        except Exception as exc:
+            log.debug("workbench: camera not moved: %s", exc)
+
+    def framed_view(self, client: viser.ClientHandle | None = None, *, keep_direction: bool = False) -> cam.View:
+        """The view of the whole mission on screen (for one tab's lens and, if asked, its direction)."""
+        d = self.scene.data
+        points = d.key_points() if d is not None else np.array([self._base.leader.start, self._base.follower.start])
+        current = self._client_view(client) if client is not None else None
+        fov = current.fov if current is not None and current.fov > 0 else cam.DEFAULT_FOV
+        aspect = current.aspect if current is not None and current.aspect > 0 else cam.DEFAULT_ASPECT
+        if keep_direction and current is not None:
+            f, _, _ = current.basis()
+        else:
+            start = d.follower_p[0] if d is not None else np.asarray(self._base.follower.start)
+            f = cam.viewing_direction(points, start)
+        return cam.frame_points(points, f, fov=fov, aspect=aspect)
+
+    def reset_view(self, client: viser.ClientHandle | None) -> None:
+        """The default view of the whole mission; stops following (every tab when ``client`` is None)."""
+        clients = [client] if client is not None else list(self.server.get_clients().values())
+        for c in clients:
+            self.camera_mode[c.client_id] = "free"
+            self._apply_view(c, self.framed_view(c))
+        view = self.framed_view(None)
+        self.server.initial_camera.position = tuple(float(x) for x in view.position)
+        self.server.initial_camera.look_at = tuple(float(x) for x in view.look_at)
+
+    def set_camera_mode(self, client: viser.ClientHandle, mode: str) -> None:
+        """``Whole mission`` (fit once, keep the direction), ``Follow leader`` or ``Follow follower``."""
+        if mode == CAMERA_MODES[0]:
+            self.camera_mode[client.client_id] = "free"
+            self._apply_view(client, self.framed_view(client, keep_direction=True))
+        elif mode in CAMERA_MODES[1:]:
+            self.camera_mode[client.client_id] = "leader" if mode == CAMERA_MODES[1] else "follower"
+            self._follow(self.timeline.t, only=client)
+        else:
+            raise ScenarioError("camera mode", mode, "one of " + ", ".join(CAMERA_MODES))
+
+    def _on_camera(self, event: viser.GuiEvent) -> None:
+        if event.client is not None:
+            self.set_camera_mode(event.client, str(self.gui_camera.value))
+
+    def _follow(self, t: float, *, only: viser.ClientHandle | None = None) -> None:
+        d = self.scene.data
+        if d is None:
+            return
+        i = d.row(t)
+        clients = [only] if only is not None else list(self.server.get_clients().values())
+        for c in clients:
+            mode = self.camera_mode.get(c.client_id, "free")
+            if mode not in ("leader", "follower"):
+                continue
+            view = self._client_view(c)
+            if view is None:
+                continue
+            target = d.leader_p[i] if mode == "leader" else d.follower_p[i]
+            self._apply_view(c, cam.follow(view, target))
+
+    def _reframe_if_lost(self, d: Any) -> None:
+        """Re-fit each free tab whose view lost the new mission (both vehicles at start and end)."""
+        must_see = np.concatenate([d.follower_p[[0, -1]], d.leader_p[[0, -1]]]).astype(np.float64)
+        for c in list(self.server.get_clients().values()):
+            if self.camera_mode.get(c.client_id, "free") != "free":
+                continue
+            view = self._client_view(c)
+            if view is None or not bool(np.all(view.sees(must_see, margin=0.97))):
+                self._apply_view(c, self.framed_view(c, keep_direction=view is not None))
+
+    def _set_initial_camera(self, scenario: Scenario) -> None:
+        pts = np.array([scenario.leader.start, scenario.follower.start,
+                        np.asarray(scenario.leader.start) + np.asarray(scenario.leader.velocity) * 8.0])
+        view = cam.frame_points(pts, cam.viewing_direction(pts, np.asarray(scenario.follower.start)))
+        ic = self.server.initial_camera
+        ic.up = (0.0, 0.0, 1.0)
+        ic.position = tuple(float(x) for x in view.position)
+        ic.look_at = tuple(float(x) for x in view.look_at)
 
     # --- missions ----------------------------------------------------------------------------
-    def _submit(self, reason: str, *, move_camera: bool = False) -> int | None:
-        """Build the scenario from the controls and queue it (latest wins)."""
-        t0 = time.perf_counter()
-        with self._state_lock:
-            try:
-                sc = self.scenario_from_controls()
-            except ScenarioError as exc:
-                self._problem(f"{exc}")
-                return None
-            return self._worker.submit(_Request(sc, t0, reason, move_camera))
+    def _submit(self, scenario: Scenario, reason: str, *, move_camera: bool = False) -> int:
+        """Queue ``scenario`` (latest wins)."""
+        return self._worker.submit(_Request(scenario, time.perf_counter(), reason, move_camera))
 
     def _warm_up(self, scenario: Scenario) -> None:
         from workbench.mission import run_missions
@@ -694,73 +820,98 @@ class Workbench:
             return
         except Exception as exc:
             log.warning("workbench mission failed: %s: %s", type(exc).__name__, exc)
-            self._problem(f"the mission failed ({type(exc).__name__}: {exc})")
+            self._problem(f"the mission could not be computed ({type(exc).__name__}: {exc})")
             return
         self.stats.runs += 1
-        problem = plan_problem(batch)
-        if problem is not None:
-            self._problem(problem, title="No valid plan")
-            return
         data = build_scene_data(batch)
+        warnings = mission_warnings(batch)
         with self._draw_lock:
             t_end = data.t_end
             with self.server.atomic():
                 # a new scenario (preset) starts at t = 0; a changed control keeps the time
-                t = 0.0 if req.move_camera else min(float(self.gui_time.value), t_end)
+                t = 0.0 if req.move_camera else min(self.timeline.t, t_end)
+                if self.batch is not None and self.batch.scenario != sc:
+                    self.previous = self.batch
+                k_before = self.scene._k
                 self.scene.show(data, t)
-                self.gui_time.max = max(round(t_end, 2), 0.02)
-                if float(self.gui_time.value) != t:
-                    self.gui_time.value = t  # its callback finds the scene already at t
-                self.gui_verdict.content = verdict_text(batch)
-                self.gui_status.content = ""
+                self.timeline.set_range(t_end)
+                if self.timeline.t != t:
+                    self.timeline.time.value = t  # its callback finds the scene already at t
+                self.batch = batch
+                self.drawn_scenario = sc
+                self.last_error = None
+                self.warnings = warnings
+                self._refresh_status()
                 self.gui_metrics.content = metrics_markdown(batch)
+                self.picked = None
+                del k_before
+                self._show_replan(data, self.scene._k, t)
             self.server.flush()
             done = time.perf_counter()
             self.stats.flush_ms.append((done - req.t_request) * 1e3)
             self.stats.timeline.append((time.time() - (done - req.t_request), time.time()))
-            self.batch = batch
-            self.drawn_scenario = sc
-            self.last_error = None
         if req.move_camera:
-            self._set_camera(sc, move_clients=True, camera=data.camera)
+            self.reset_view(None)
+        else:
+            self._reframe_if_lost(data)
+        self._follow(self.timeline.t)
         with self._drawn_cond:
             self.stats.drawn_seq = seq
             self._drawn_cond.notify_all()
         # the plots wait for a short pause in the changes: while a slider is dragged the
         # scene keeps up, and the browser's (slow) plot redraw does not hold it back
         if self._plots_enabled and self._worker.quiet_for(self._plot_delay):
-            self._update_plots(batch)
+            self._update_plots(batch, seq)
 
-    def _update_plots(self, batch: "MissionBatch") -> None:
-        from workbench.mission import run_missions
+    def _refresh_status(self) -> None:
+        """The status block: the verdict, then what is unusual about the mission drawn."""
+        lines: list[tuple[str, str]] = []
+        batch = self.batch
+        if batch is not None:
+            m = batch.metrics[0]
+            lines.append(("ok" if m["docked"] else "error", html.escape(status_line(m))))
+        if self.last_error:
+            lines.append(("error", "⚠ " + html.escape(self.last_error)))
+        for w in self.warnings:
+            lines.append(("warn", "⚠ " + html.escape(w)))
+        d = self.scene.data
+        if self.gui_paper.value and d is not None and d.paper is None:
+            lines.append(("warn", "⚠ No paper-literal path for this mission: "
+                          + html.escape(d.paper_reason or "the paper's system has no solution here")))
+        self.gui_status.content = status_html(lines or [("muted", "computing…")])
 
-        sc = batch.scenario
-        others = []
-        for strategy in ("greedy", "naive"):
-            if strategy == sc.mission.strategy:
-                continue
-            if self._worker.has_pending():
-                return
-            try:
-                others.append(run_missions(sc.set("mission", "strategy", strategy)))
-            except Exception as exc:
-                log.warning("workbench comparison run (%s): %s: %s", strategy, type(exc).__name__, exc)
-        if self._worker.has_pending():
+    def _update_plots(self, batch: "MissionBatch", seq: int) -> None:
+        stop = self._worker.has_pending
+        try:
+            comp = comparison_runs(batch.scenario, stop=stop)
+        except Exception as exc:
+            log.warning("workbench comparison runs: %s: %s", type(exc).__name__, exc)
+            comp = Comparisons()
+        if stop():
             return
-        self.others, self._others_of = tuple(others), batch
-        figures = panel_figures(batch, others)
-        if self._worker.has_pending():
+        self.comparisons, self.others, self._others_of = comp, tuple(comp.others), batch
+        previous = self.previous if self.previous is not None and self.previous.scenario != batch.scenario else None
+        figures = panel_figures(batch, comp.others, comparisons=comp, previous=previous)
+        if stop():
             return
         with self.server.atomic():
             for key, fig in figures.items():
                 self.plots[key].figure = fig
+            d = self.scene.data
+            if d is not None and d.batch is batch:
+                self.gui_table.content = replan_table(batch, current=self.scene._k)
         self.server.flush()
+        self.stats.plotted_seq = seq
+        if self.warnings and tuple(self.warnings) != self._notified_warnings:
+            self._notify("Mission drawn, with a warning", " ".join(self.warnings), color="yellow")
+        self._notified_warnings = tuple(self.warnings)
 
-    def _problem(self, message: str, *, title: str = "Invalid setting") -> None:
-        """Report a scenario that cannot be shown; the last good scene stays."""
-        self.last_error = message
-        kept = " The scene still shows the last valid mission." if self.drawn_scenario is not None else ""
-        self.gui_status.content = f"⚠️ **{title}:** {message}.{kept}"
+    def _problem(self, message: str, *, title: str = "Mission not computed") -> None:
+        """Report a mission that could not be computed; the last good scene stays."""
+        log.warning("workbench: %s: %s", title.lower(), message)
+        kept = " The scene still shows the last mission." if self.drawn_scenario is not None else ""
+        self.last_error = f"{message}.{kept}"
+        self._refresh_status()
         self._notify(title, message + "." + kept)
 
     def _notify(self, title: str, body: str, *, color: str = "red") -> None:
@@ -770,44 +921,6 @@ class Workbench:
                 client.add_notification(title=title, body=body, color=color, auto_close_seconds=10.0)
             except Exception as exc:  # a tab closing right now
                 log.debug("workbench: notification not delivered: %s", exc)
-
-    def _set_camera(self, scenario: Scenario, *, move_clients: bool,
-                    camera: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        if camera is None:  # before the first mission: from the scenario's start
-            f0, l0 = np.asarray(scenario.follower.start), np.asarray(scenario.leader.start)
-            camera = camera_pose(0.5 * (f0 + l0), l0 + np.asarray(scenario.leader.velocity) * 10.0, f0)
-        position, look_at = camera
-        cam = self.server.initial_camera
-        cam.up = (0.0, 0.0, 1.0)
-        cam.position = tuple(float(x) for x in position)
-        cam.look_at = tuple(float(x) for x in look_at)
-        if move_clients:
-            for client in self.server.get_clients().values():
-                try:
-                    client.camera.up_direction = (0.0, 0.0, 1.0)
-                    client.camera.position = tuple(float(x) for x in position)
-                    client.camera.look_at = tuple(float(x) for x in look_at)
-                except Exception as exc:
-                    log.debug("workbench: camera not moved: %s", exc)
-
-
-def plan_problem(batch: "MissionBatch", *, run: int = 0) -> str | None:
-    """Why a mission has no valid plan to show (None when it has one)."""
-    sc = batch.scenario
-    if not batch.records or int(batch.records[0].selected[run]) < 0:
-        return "the planner found no path to any leader hypothesis"
-    sep = started_inside(batch, run=run)
-    if sep is not None:
-        return (f"R_s = {sc.planner.r_s:g} m is not smaller than the separation at the first plan "
-                f"({sep:.2f} m): the follower starts inside the safety sphere, so there is no two-phase path")
-    if bool(batch.records[0].all_infeasible[run]):
-        speed = float(np.linalg.norm(sc.leader.velocity))
-        msg = "every candidate path breaks a follower limit (speed, acceleration, tilt or thrust)"
-        if speed >= sc.follower.max_speed:
-            msg += (f": the leader at {speed:.1f} m/s is not slower than the follower's "
-                    f"maximum speed {sc.follower.max_speed:g} m/s")
-        return msg
-    return None
 
 
 def encode_png(image: np.ndarray) -> bytes:
@@ -850,36 +963,10 @@ def _zip_notices(data: bytes) -> list[str]:
         return [f"snapshot.json unreadable ({type(exc).__name__})"]
 
 
-def _direction(v: Sequence[float]) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64)
-    n = float(np.linalg.norm(a))
-    return a / n if n > 0 else np.array([1.0, 0.0, 0.0])
-
-
-def _describe(scenario: Scenario) -> str:
-    text = scenario.description or ""
-    return f"<small>{text}</small>" if text else ""
-
-
-def _hint(spec: ControlSpec, docs: dict) -> str:
-    if spec.section == "leader" and spec.key == "speed":
-        return "leader speed |velocity|, m/s (direction kept)"
-    return docs[spec.section][spec.key][2]
-
-
-_LEGEND = """
-**Scene legend**
-
-- blue: leader and its true track · orange: follower and its flown track
-- dots: hypotheses at the last re-plan, coloured by weight (yellow = heaviest)
-- thin grey: every candidate path · bold green: the plan in force
-- magenta ball: phase switch of the plan in force · black dots: re-plan instants
-- blue sphere: safety radius R_s around the docking point · violet: paper-literal path
-"""
 
 
 def iter_labels() -> Iterator[str]:
     """Every control label in panel order (for tests and docs)."""
     for spec in CONTROLS:
-        yield spec.label
+        yield spec.display_label
     yield "Show paper-literal path"

@@ -50,7 +50,8 @@ def _strategy(batch: "MissionBatch") -> str:
     return batch.scenario.mission.strategy
 
 
-def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0) -> "go.Figure":
+def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0,
+              previous: "MissionBatch | None" = None) -> "go.Figure":
     """x(t) and y(t) of follower and leader with the re-plan instants (paper Fig 7).
 
     Args:
@@ -58,6 +59,7 @@ def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, r
         others: The same scenario flown with other strategies; a ``no-replan`` one is
             drawn dashed for the paper's with/without re-planning comparison.
         run: Which run of the batch.
+        previous: The mission shown before the last change (drawn faint grey), if any.
     """
     s = run_series(batch, run)
     t = s["time"]
@@ -77,6 +79,10 @@ def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, r
                             legend=first, group="L"))
         data.append(st.line(t, s["ref_p"][:, k], "reference (plan in force)", st.PLAN, width=1.4, dash="dot",
                             row=row, legend=first, group="R"))
+        if previous is not None:
+            ps = run_series(previous, run)
+            data.append(st.line(ps["time"], ps["follower_p"][:, k], "previous run (before the last change)",
+                                "#b0b0b0", width=1.4, row=row, legend=first, group="G"))
         data.append(st.line(t, s["follower_p"][:, k], label, st.FOLLOWER, row=row, legend=first, group="F"))
         for c in series:
             keep = c["time"] <= t_show

@@ -202,6 +202,7 @@ def figure(data: list[dict[str, Any]], layout: dict[str, Any]) -> "go.Figure":
     panel = getattr(_VALIDATE, "panel", None)
     if panel is not None:
         layout = compact(layout, title=panel)
+        data = [hover_with_units(tr, layout) for tr in data]
     if not getattr(_VALIDATE, "off", False):
         return go.Figure(data=data, layout=layout)
     if isinstance(layout.get("template"), str):  # plotly.js knows no template names: resolve it
@@ -227,9 +228,51 @@ def panel(title: str) -> Iterator[None]:
         _VALIDATE.panel = before
 
 
+TIME_CURSOR = "time-cursor"
+"""Name of the vertical line the UI moves to the time on screen (panel figures with a t axis)."""
+
+
+def _unit(title: Any) -> str:
+    text = title.get("text", "") if isinstance(title, dict) else str(title or "")
+    if text.endswith(")") and "(" in text:
+        return text[text.rindex("(") + 1 : -1]
+    return ""
+
+
+def hover_with_units(trace: dict[str, Any], layout: dict[str, Any]) -> dict[str, Any]:
+    """A scatter trace whose hover text is formatted and carries its axis unit (as set in the axis title)."""
+    if trace.get("type") != "scatter" or "hovertemplate" in trace or trace.get("hoverinfo") == "skip":
+        return trace
+    ysuffix = str(trace.get("yaxis", "y"))[1:]
+    xsuffix = str(trace.get("xaxis", "x"))[1:]
+    yu = _unit(layout.get(f"yaxis{ysuffix}", {}).get("title"))
+    xu = _unit(layout.get(f"xaxis{xsuffix}", {}).get("title"))
+    if not xu:  # stacked rows title only the bottom x axis
+        xu = _unit(layout.get(f"xaxis{len([k for k in layout if k.startswith('xaxis')]) or ''}", {}).get("title"))
+    name = str(trace.get("name", "")).replace("%", "%%")
+    x = "%{x:.2f}" + (f" {xu}" if xu else "")
+    y = "%{y:.4~g}" + (f" {yu}" if yu else "")
+    unified = str(layout.get("hovermode", "")).startswith("x")
+    text = f"{name}: {y}" if unified else f"{name}<br>{x}, {y}"
+    return {**trace, "hovertemplate": text + "<extra></extra>"}
+
+
 def compact(layout: dict[str, Any], *, title: str | None = None) -> dict[str, Any]:
-    """``layout`` resized for the UI's side panel (~360 px wide, width follows the panel)."""
+    """``layout`` resized for the UI's side panel (~360 px wide, width follows the panel).
+
+    Figures over time get a time cursor (a vertical line named `TIME_CURSOR` the UI
+    moves) and their x values in the hover header to two decimals.
+    """
     out = dict(layout)
+    xaxes = [k for k in out if k.startswith("xaxis")]
+    if any(_unit(out[k].get("title")) == "s" and str(out[k].get("title", {}).get("text", "")).startswith("t")
+           for k in xaxes):
+        cursor = {"type": "line", "name": TIME_CURSOR, "xref": "x", "yref": "paper", "x0": 0.0, "x1": 0.0,
+                  "y0": 0.0, "y1": 1.0, "layer": "above", "line": {"color": "rgba(200,30,30,0.8)", "width": 1.5}}
+        out["shapes"] = [cursor, *out.get("shapes", [])]
+        out["meta"] = {**(out.get("meta") or {}), "time_cursor": True}
+        for k in xaxes:
+            out[k] = {**out[k], "hoverformat": ".2f"}
     out.pop("width", None)
     rows = sum(1 for k in out if k.startswith("yaxis"))
     out["height"] = 340 if rows > 1 else 300

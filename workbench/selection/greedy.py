@@ -16,12 +16,12 @@ so), because a follower with no plan at all is worse than one with an aggressive
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from workbench.errors import ParameterError
-from workbench.planning import PATH_SIZE, STATUS_INVALID, FollowerLimits, plan_interception
+from workbench.planning import PATH_SIZE, STATUS_INVALID, FollowerLimits, InterceptionPlan, plan_interception
 
 MODE_NONE = 0
 MODE_GREEDY = 1
@@ -97,6 +97,8 @@ class ReplanRecord:
         mode: ``MODE_*`` per run, (R,).
         all_infeasible: Every candidate broke a limit (the least costly was flown), (R,).
         n_l: Hypothesis count n_L the estimator reported, (R,).
+        plan: The planner's output for every slot of every run, flat (R·n,): snap,
+            feasibility outcome, phase times, start jump… (see `candidate_plan`).
     """
 
     t: float
@@ -112,6 +114,17 @@ class ReplanRecord:
     mode: np.ndarray
     all_infeasible: np.ndarray
     n_l: np.ndarray
+    plan: InterceptionPlan | None = None
+
+    def candidate_plan(self, r: int) -> InterceptionPlan | None:
+        """The planner's output for run ``r``'s n slots (index as ``leaders[r]``), or None."""
+        if self.plan is None:
+            return None
+        n = self.candidate.shape[1]
+        s = slice(r * n, (r + 1) * n)
+        p = self.plan
+        return replace(p, summary=p.summary[s], status=p.status[s], feasibility=p.feasibility[s],
+                       packed=None if p.packed is None else p.packed[s])
 
     def run(self, r: int) -> "ReplanRecord":
         """The record of run ``r`` alone (batch axis kept, length 1)."""
@@ -121,6 +134,7 @@ class ReplanRecord:
             weights=self.weights[s], candidate=self.candidate[s], cost=self.cost[s],
             feasible=self.feasible[s], t_f=self.t_f[s], paths=self.paths[s], selected=self.selected[s],
             mode=self.mode[s], all_infeasible=self.all_infeasible[s], n_l=self.n_l[s],
+            plan=self.candidate_plan(r),
         )
 
 
@@ -240,6 +254,6 @@ def select_paths(
         t=t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
         candidate=cand, cost=cost, feasible=feasible, t_f=np.where(valid, plan.t_f.reshape(r_runs, n), 0.0),
-        paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
+        paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(), plan=plan,
     )
     return new_paths, committed, record

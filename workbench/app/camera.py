@@ -1,0 +1,122 @@
+"""Camera framing for the 3-D view: fit a mission in view, follow a vehicle, test visibility.
+
+Pure geometry on numpy arrays (the server applies the poses to each browser tab's
+camera).  The camera model is viser's: a pinhole with a vertical field of view and
+the tab's aspect ratio, ``+z`` up.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+DEFAULT_FOV = math.radians(50.0)
+DEFAULT_ASPECT = 1.5
+MARGIN = 0.82
+"""Fraction of the half field of view the framed points may use (the rest is a border)."""
+MODES = ("free", "frame", "leader", "follower")
+"""Camera modes: free (the user's), frame the whole mission, follow the leader, follow the follower."""
+
+
+@dataclass(frozen=True)
+class View:
+    """A camera pose and lens.
+
+    Attributes:
+        position: Camera position, m, (3,).
+        look_at: The point it looks at, m, (3,).
+        fov: Vertical field of view, rad.
+        aspect: Width / height of the image.
+        up: Up direction, (3,).
+    """
+
+    position: np.ndarray
+    look_at: np.ndarray
+    fov: float = DEFAULT_FOV
+    aspect: float = DEFAULT_ASPECT
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forward, right and up unit vectors of the camera."""
+        f = np.asarray(self.look_at, float) - np.asarray(self.position, float)
+        f /= max(np.linalg.norm(f), 1e-12)
+        r = np.cross(f, np.asarray(self.up, float))
+        if np.linalg.norm(r) < 1e-9:  # looking straight down: any right vector
+            r = np.cross(f, np.array([0.0, 1.0, 0.0]))
+        r /= np.linalg.norm(r)
+        return f, r, np.cross(r, f)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Normalised image coordinates (x, y in [-1, 1] inside the image) and depth, (N, 3)."""
+        f, r, u = self.basis()
+        d = np.atleast_2d(np.asarray(points, float)) - np.asarray(self.position, float)
+        z = d @ f
+        ty = math.tan(self.fov / 2)
+        tx = ty * self.aspect
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = (d @ r) / (z * tx)
+            y = (d @ u) / (z * ty)
+        return np.stack([x, y, z], axis=1)
+
+    def sees(self, points: np.ndarray, *, margin: float = 1.0) -> np.ndarray:
+        """Which points are in front of the camera and inside ``margin`` of the image, (N,)."""
+        p = self.project(points)
+        return (p[:, 2] > 1e-6) & (np.abs(p[:, 0]) <= margin) & (np.abs(p[:, 1]) <= margin)
+
+
+def viewing_direction(points: np.ndarray, follower_start: np.ndarray) -> np.ndarray:
+    """A direction to look from (unit, from the camera towards the scene) for a set of points.
+
+    From the follower's side of the leader's line of travel, behind the start and
+    above (about 30° down), so the approach and the docking end both read.
+    """
+    p = np.asarray(points, float)
+    run = p[-1] - p[0]
+    run[2] = 0.0
+    axis = run / np.linalg.norm(run) if np.linalg.norm(run) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    side = np.array([-axis[1], axis[0], 0.0])
+    if float(np.dot(np.asarray(follower_start, float) - p.mean(axis=0), side)) < 0.0:
+        side = -side
+    d = -(side * 0.85 + axis * -0.25)  # camera on the follower's side, a little behind the middle
+    d[2] = 0.0
+    d /= np.linalg.norm(d)
+    down = math.radians(32.0)
+    out = d * math.cos(down) + np.array([0.0, 0.0, -math.sin(down)])
+    return out / np.linalg.norm(out)
+
+
+def frame_points(points: np.ndarray, direction: np.ndarray, *, fov: float = DEFAULT_FOV,
+                 aspect: float = DEFAULT_ASPECT, margin: float = MARGIN) -> View:
+    """The closest camera looking along ``direction`` that sees every point.
+
+    Args:
+        points: Points to fit, m, (N, 3).
+        direction: Viewing direction (camera → scene), (3,).
+        fov: Vertical field of view, rad.
+        aspect: Image width / height.
+        margin: Fraction of the half-image the points may use.
+    """
+    p = np.atleast_2d(np.asarray(points, float))
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    center = 0.5 * (lo + hi)
+    f = np.asarray(direction, float)
+    f /= np.linalg.norm(f)
+    probe = View(position=center - f, look_at=center, fov=fov, aspect=aspect)
+    _, r, u = probe.basis()
+    q = p - center
+    along = q @ f
+    ty = math.tan(fov / 2) * margin
+    tx = math.tan(fov / 2) * aspect * margin
+    # a point at offset q is inside the image when |q·r| ≤ tx (d + q·f) and |q·u| ≤ ty (d + q·f)
+    need = np.maximum(np.abs(q @ r) / tx, np.abs(q @ u) / ty) - along
+    dist = max(float(need.max()), 2.0)
+    return View(position=center - f * dist, look_at=center, fov=fov, aspect=aspect)
+
+
+def follow(view: View, target: np.ndarray) -> View:
+    """The same view (orbit and distance kept) moved to look at ``target``."""
+    offset = np.asarray(view.position, float) - np.asarray(view.look_at, float)
+    t = np.asarray(target, float)
+    return View(position=t + offset, look_at=t, fov=view.fov, aspect=view.aspect, up=view.up)

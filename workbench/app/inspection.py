@@ -1,0 +1,186 @@
+"""Reading a mission's re-plan records for people: candidate details, the re-plan table, warnings.
+
+Pure functions of a `MissionBatch` (run 0 unless told), returning markdown or short
+strings.  Every number is one the core computed: the selection record of each
+re-plan and the planner's output for each candidate (`ReplanRecord.candidate_plan`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from workbench.app.legend import fmt
+
+if TYPE_CHECKING:
+    from workbench.mission.runner import MissionBatch
+    from workbench.planning import FollowerLimits, InterceptionPlan
+
+_MODES = {0: "none", 1: "greedy", 2: "committed", 3: "naive", 4: "kept"}
+
+
+def _limit_checks() -> list[tuple[int, str, str, str, str, float]]:
+    """(bit, what, peak attribute, limit attribute, unit, scale) for each limit the planner checks."""
+    from workbench import planning as pl
+
+    out = [(pl.INFEASIBLE_SPEED, "speed", "peak_speed", "max_speed", "m/s", 1.0),
+           (pl.INFEASIBLE_ACCEL, "acceleration", "peak_accel", "max_accel", "m/s²", 1.0),
+           (pl.INFEASIBLE_TILT, "tilt", "peak_tilt", "max_tilt", "°", 180.0 / math.pi),
+           (pl.INFEASIBLE_THRUST, "thrust", "peak_thrust_accel", "max_thrust_accel", "m/s² (thrust/mass)", 1.0)]
+    return out
+
+
+def broken_limits(plan: "InterceptionPlan", i: int, limits: "FollowerLimits") -> list[str]:
+    """What candidate ``i`` of ``plan`` breaks, as "tilt 67.7° > 35°" (empty when feasible)."""
+    from workbench.planning import INFEASIBILITY_NAMES
+
+    bits = int(plan.feasibility[i])
+    out, known = [], 0
+    for bit, what, peak, limit, unit, scale in _limit_checks():
+        known |= bit
+        if bits & bit:
+            out.append(f"{what} {getattr(plan, peak)[i] * scale:.3g} {unit} > {getattr(limits, limit) * scale:.3g} {unit}")
+    for bit, name in INFEASIBILITY_NAMES.items():
+        if bits & bit and not known & bit:
+            out.append(name)
+    return out
+
+
+def _limits(batch: "MissionBatch") -> "FollowerLimits":
+    from workbench.mission.runner import follower_limits
+
+    return follower_limits(batch.scenario)
+
+
+def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0) -> str:
+    """Markdown: everything the core knows about candidate ``slot`` of re-plan ``k``.
+
+    Args:
+        batch: The mission.
+        k: Re-plan index.
+        slot: The candidate's slot in the record (``ReplanRecord.leaders[run][slot]``).
+        run: Which run.
+    """
+    from workbench.planning import STATUS_NAMES
+
+    rec = batch.records[k]
+    plan = rec.candidate_plan(run)
+    sc = batch.scenario
+    sel = int(rec.selected[run])
+    mask = np.asarray(rec.candidate[run], dtype=bool)
+    w = np.asarray(rec.weights[run], dtype=np.float64)
+    order = np.argsort(-np.where(mask, w, -np.inf), kind="stable")
+    rank = int(np.flatnonzero(order == slot)[0]) + 1 if mask[slot] else None
+    pos = rec.leaders[run, slot]
+    vel = rec.leader_velocities[run, slot]
+    head = "**selected (flown)**" if slot == sel else "not selected"
+    rows: list[tuple[str, str]] = [
+        ("re-plan", f"#{k} at t = {rec.t:.2f} s, {_MODES.get(int(rec.mode[run]), '?')}"),
+        ("candidate", f"slot {slot}: {head}"),
+        ("hypothesis", f"({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) m, v = ({vel[0]:.2f}, {vel[1]:.2f}, {vel[2]:.2f}) m/s"),
+        ("weight", f"{w[slot]:.4g}" + (f" (rank {rank} of {int(mask.sum())})" if rank else "")),
+    ]
+    if plan is not None:
+        t_i, t_f = float(plan.t_i[slot]), float(plan.t_f[slot])
+        snap = float(plan.snap_l2[slot])
+        c_tf = sc.planner.c * t_f
+        jump = float(plan.start_speed_jump[slot])
+        status = STATUS_NAMES[int(plan.status[slot])] if int(plan.status[slot]) < len(STATUS_NAMES) else "?"
+        broken = broken_limits(plan, slot, _limits(batch))
+        rows += [
+            ("t_i (switch)", f"{t_i:.3f} s after the re-plan (t = {rec.t + t_i:.2f} s)"),
+            ("t_f (docking)", f"{t_f:.3f} s after the re-plan (t = {rec.t + t_f:.2f} s)"),
+            ("‖snap‖₂", f"{snap:.4g} m/s^3.5"),
+            ("c · t_f", f"{sc.planner.c:g} × {t_f:.3f} = {c_tf:.4g}"),
+        ]
+        if sc.planner.jump_weight:
+            rows.append(("jump term", f"{sc.planner.jump_weight:g} × {jump:.3g} m/s"))
+        rows += [
+            ("COST", fmt(float(rec.cost[run, slot]), ".4g")),
+            ("start jump", f"{jump:.3g} m/s (velocity change at the re-plan)"),
+            ("separation", f"{float(plan.separation[slot]):.3f} m to the docking point"
+                           + (" — inside R_s, straight in" if status == "inside" else "")),
+            ("peaks", f"{plan.peak_speed[slot]:.3g} m/s, {plan.peak_accel[slot]:.3g} m/s², "
+                      f"tilt {math.degrees(plan.peak_tilt[slot]):.3g}°"),
+            ("feasible", "yes" if not broken else "no: " + "; ".join(broken)),
+        ]
+    lines = ["| | |", "|:--|:--|"] + [f"| {a} | {b} |" for a, b in rows]
+    return "\n".join(lines)
+
+
+def replan_table(batch: "MissionBatch", *, run: int = 0, current: int | None = None) -> str:
+    """Markdown: one row per re-plan (time, n_L, candidates, selected, mode, cost, start jump, t_f)."""
+    lines = ["| # | t (s) | n_L | cand. | sel. | mode | cost | jump (m/s) | t_f (s) |",
+             "|--:|--:|--:|--:|--:|:--|--:|--:|--:|"]
+    for k, rec in enumerate(batch.records):
+        sel = int(rec.selected[run])
+        plan = rec.candidate_plan(run)
+        cost = fmt(float(rec.cost[run, sel]), ".3g") if sel >= 0 else "–"
+        jump = fmt(float(plan.start_speed_jump[sel]), ".2f") if sel >= 0 and plan is not None else "–"
+        t_f = fmt(float(rec.t_f[run, sel]), ".2f") if sel >= 0 else "–"
+        mark = "**▶**" if current == k else str(k)
+        mode = _MODES.get(int(rec.mode[run]), "?")
+        lines.append(f"| {mark} | {rec.t:.2f} | {int(rec.n_l[run])} | {int(np.sum(rec.candidate[run]))} | "
+                     f"{sel if sel >= 0 else '–'} | {mode} | {cost} | {jump} | {t_f} |")
+    return "\n".join(lines)
+
+
+def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
+    """What a viewer must know to read the mission drawn: plans that started inside R_s,
+    re-plans where every candidate broke a limit, re-plans with no path at all.
+
+    Each line states the true quantity (the vehicles' start separation, the limit and
+    the value planned, the hypothesis planned to).  Empty when there is nothing to say.
+    """
+    from workbench.figures.mission_plots import run_series
+    from workbench.planning import STATUS_INSIDE
+
+    sc = batch.scenario
+    out: list[str] = []
+    if not batch.records:
+        return ["no re-plan happened (the mission ended at once)"]
+    s = run_series(batch, run)
+    start_sep = float(s["distance"][0]) if len(s["distance"]) else math.nan
+    limits = _limits(batch)
+    inside: list[tuple[float, int, float]] = []
+    infeasible: list[tuple[float, int, list[str]]] = []
+    none: list[float] = []
+    for rec in batch.records:
+        sel = int(rec.selected[run])
+        mode = int(rec.mode[run])
+        if sel < 0:
+            if mode not in (4,) and bool(np.any(rec.candidate[run])):
+                none.append(rec.t)
+            continue
+        plan = rec.candidate_plan(run)
+        if plan is None:
+            continue
+        if int(plan.status[sel]) == STATUS_INSIDE and rec.t == batch.records[0].t:
+            inside.append((rec.t, sel, float(plan.separation[sel])))
+        if bool(rec.all_infeasible[run]):
+            infeasible.append((rec.t, sel, broken_limits(plan, sel, limits)))
+    if inside:
+        t, sel, sep = inside[0]
+        out.append(f"The first plan starts inside R_s = {sc.planner.r_s:g} m: hypothesis {sel} puts the docking "
+                   f"point {sep:.2f} m from the follower (the vehicles start {start_sep:.2f} m apart), so it flies "
+                   "straight in with no phase 1.")
+    if infeasible:
+        t, sel, broken = infeasible[0]
+        more = f" ({len(infeasible)} of {len(batch.records)} re-plans)" if len(infeasible) > 1 else ""
+        what = "; ".join(broken) if broken else "a follower limit"
+        out.append(f"At t = {t:.2f} s every candidate breaks a limit{more}; the least costly (hypothesis {sel}) "
+                   f"is flown: {what}.")
+    if none:
+        more = f" and {len(none) - 1} more re-plans" if len(none) > 1 else ""
+        out.append(f"At t = {none[0]:.2f} s{more} the planner found no path to any hypothesis; the follower "
+                   "kept its previous plan (or held still before the first).")
+    return out
+
+
+def status_line(m: dict[str, Any]) -> str:
+    """One line: docked in … s at … m/s, or how the mission ended."""
+    if m["docked"]:
+        return f"Docked in {fmt(m['time_to_dock'], '.2f', 's')}, contact speed {fmt(m['contact_speed'], '.2f', 'm/s')}"
+    return f"Not docked ({m['status']}): closest {fmt(m['miss_distance'], '.2f', 'm')} from the docking point"

@@ -1,0 +1,135 @@
+"""The 3-D view's legend and colour bar, and the weight colouring they explain.
+
+Hypotheses are coloured by their weight relative to the mean weight of the set on
+screen, on a log scale from 0.1× to 10×: a uniform set (the first seconds of a
+mission) is all one mid colour instead of all "heaviest", and the colour bar states
+the scale.  Pure functions (HTML strings and colour arrays), no viser.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+
+from workbench.figures.style import CANDIDATE_RGB, FOLLOWER_RGB, LEADER_RGB, PLAN_RGB, SWITCH_RGB
+
+VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=np.float64)
+RATIO_DECADES = 1.0
+"""The colour bar spans 10^-RATIO_DECADES … 10^RATIO_DECADES times the mean weight."""
+
+REPLAN_RGB = (60, 60, 70)
+PAPER_RGB = (120, 50, 220)
+SAFETY_RGB = (80, 140, 230)
+GHOST_RGB = (150, 150, 150)
+OUTLINE_RGB = (10, 60, 25)
+INTERCEPT_RGB = (110, 115, 130)
+
+
+def relative_weight_colors(weights: np.ndarray) -> np.ndarray:
+    """Viridis colours (uint8, (N, 3)) of ``w / mean(w)`` on a log scale, 0.1× (dark) … 10× (yellow)."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.size == 0:
+        return np.zeros((0, 3), np.uint8)
+    mean = float(np.mean(w))
+    with np.errstate(divide="ignore"):
+        x = np.log10(np.maximum(w / mean, 1e-300)) if mean > 0 else np.zeros_like(w)
+    u = np.clip((x + RATIO_DECADES) / (2 * RATIO_DECADES), 0.0, 1.0) * (len(VIRIDIS) - 1)
+    lo = np.minimum(u.astype(int), len(VIRIDIS) - 2)
+    frac = (u - lo)[:, None]
+    return np.round(VIRIDIS[lo] * (1 - frac) + VIRIDIS[lo + 1] * frac).astype(np.uint8)
+
+
+def _rgb(c: tuple[int, int, int] | np.ndarray) -> str:
+    return f"rgb({int(c[0])},{int(c[1])},{int(c[2])})"
+
+
+def _swatch(color: tuple[int, int, int], shape: str) -> str:
+    c = _rgb(color)
+    styles = {
+        "line": f"width:22px;height:0;border-top:2px solid {c}",
+        "bold": f"width:22px;height:5px;background:{c};outline:1.5px solid {_rgb(OUTLINE_RGB)}",
+        "thin": f"width:22px;height:0;border-top:1px solid {c}",
+        "faint": f"width:22px;height:0;border-top:2px dashed {c}",
+        "dot": f"width:8px;height:8px;border-radius:50%;background:{c};margin:0 7px",
+        "diamond": f"width:8px;height:8px;transform:rotate(45deg);background:{c};margin:0 7px",
+        "ball": f"width:11px;height:11px;border-radius:50%;background:{c};margin:0 5px",
+        "disc": f"width:14px;height:14px;border-radius:50%;background:{c};opacity:.35;margin:0 4px",
+    }
+    return f'<span style="display:inline-block;vertical-align:middle;{styles[shape]}"></span>'
+
+
+def colour_bar_html() -> str:
+    """A horizontal viridis bar with its scale stated."""
+    stops = ", ".join(f"{_rgb(c)} {100 * k / (len(VIRIDIS) - 1):.0f}%" for k, c in enumerate(VIRIDIS))
+    lo, hi = 10 ** -RATIO_DECADES, 10 ** RATIO_DECADES
+    return (
+        '<div style="margin-top:6px">'
+        '<div style="font-size:11px;color:#333">hypothesis weight ÷ mean weight of the set (log scale)</div>'
+        f'<div data-role="colour-bar" style="height:9px;border-radius:2px;background:linear-gradient(90deg, {stops})"></div>'
+        '<div style="display:flex;justify-content:space-between;font-size:10.5px;color:#444">'
+        f"<span>≤ {lo:g}×</span><span>1× (uniform)</span><span>≥ {hi:g}×</span></div></div>"
+    )
+
+
+def legend_html(*, replan_time: float | None, n_l: int | None, n_particles: int, t: float | None) -> str:
+    """The legend of the 3-D view, with the time stamps of what is on screen.
+
+    Args:
+        replan_time: When the hypotheses on screen were drawn (the last re-plan), s.
+        n_l: Size of the hypothesis set planned to at that re-plan.
+        n_particles: Particles drawn (a subsample of the filter's).
+        t: The time shown, s.
+    """
+    stamp = "–" if replan_time is None else f"{replan_time:.2f} s"
+    now = "–" if t is None else f"{t:.2f} s"
+    rows = [
+        (_swatch(LEADER_RGB, "line"), "leader, flown (dashed: still to fly)"),
+        (_swatch(FOLLOWER_RGB, "line"), "follower, flown (dashed: still to fly)"),
+        (_swatch(PLAN_RGB, "bold"), "plan in force"),
+        (_swatch(CANDIDATE_RGB, "thin"), "candidate paths of the last re-plan"),
+        (_swatch((90, 200, 120), "diamond"), f"n_L set planned to{'' if n_l is None else f' ({n_l})'}, "
+                                             f"moved on to {now}"),
+        (_swatch((59, 82, 139), "dot"), f"particles ({n_particles} drawn) at the re-plan, t = {stamp}"),
+        (_swatch(INTERCEPT_RGB, "ball"), "predicted interception points (green: selected)"),
+        (_swatch(SWITCH_RGB, "ball"), "phase switch of the plan in force"),
+        (_swatch(REPLAN_RGB, "dot"), "re-plan instants on the flown track"),
+        (_swatch(SAFETY_RGB, "disc"), "safety sphere R_s around the docking point"),
+        (_swatch(GHOST_RGB, "faint"), "previous run (before the last change)"),
+        (_swatch(PAPER_RGB, "line"), "paper-literal path (when shown)"),
+    ]
+    body = "".join(
+        f'<div style="display:flex;align-items:center;gap:6px;line-height:1.35">'
+        f'<span style="width:26px;display:inline-flex;justify-content:center">{sw}</span>'
+        f"<span>{html.escape(text)}</span></div>"
+        for sw, text in rows
+    )
+    return (f'<div data-role="scene-legend" style="font-size:11.5px;color:#222">{body}{colour_bar_html()}'
+            f'<div style="font-size:10.5px;color:#555;margin-top:4px">grid: {GRID_NOTE}</div></div>')
+
+
+GRID_NOTE = "1 m cells, 1 m below the lowest point of the flight; grey lines drop each vehicle onto it"
+
+
+def status_html(lines: list[tuple[str, str]], *, min_lines: int = 3) -> str:
+    """A fixed-height block of status lines (``(colour, markdown-free text)``): no layout jumps.
+
+    The block always reserves ``min_lines`` lines (more when there are more lines).
+    """
+    colours = {"ok": "#1b5e20", "warn": "#8a5a00", "error": "#b71c1c", "info": "#333", "muted": "#777"}
+    parts = []
+    for kind, text in lines:
+        weight = "600" if kind in ("ok", "error") else "400"
+        parts.append(f'<div data-kind="{kind}" style="color:{colours.get(kind, "#333")};font-weight:{weight}">'
+                     f"{text}</div>")
+    height = max(min_lines, len(lines)) * 1.45
+    return (f'<div data-role="status" style="min-height:{height:.2f}em;font-size:12.5px;line-height:1.45em;'
+            f'padding:2px 10px 4px 10px">{"".join(parts)}</div>')
+
+
+def fmt(value: float | None, spec: str = ".2f", unit: str = "") -> str:
+    """A number with its unit, "–" when missing or not finite."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "–"
+    return f"{value:{spec}}{(' ' + unit) if unit else ''}"
