@@ -66,23 +66,29 @@ class View:
         return (p[:, 2] > 1e-6) & (np.abs(p[:, 0]) <= margin) & (np.abs(p[:, 1]) <= margin)
 
 
-def viewing_direction(points: np.ndarray, follower_start: np.ndarray) -> np.ndarray:
-    """A direction to look from (unit, from the camera towards the scene) for a set of points.
+def viewing_direction(travel: np.ndarray, side_of: np.ndarray, center: np.ndarray, *,
+                      down_deg: float = 32.0) -> np.ndarray:
+    """A direction to look along (unit, camera → scene) for a mission.
 
-    From the follower's side of the leader's line of travel, behind the start and
-    above (about 30° down), so the approach and the docking end both read.
+    From the side of the line of travel where ``side_of`` lies (the follower's start),
+    a little behind, looking ``down_deg`` down: the approach and the docking end both read.
+
+    Args:
+        travel: The leader's direction of travel (any length), (3,).
+        side_of: A point on the side the camera should be (the follower at t = 0), m.
+        center: The middle of what is framed, m.
+        down_deg: How far the camera looks down, degrees.
     """
-    p = np.asarray(points, float)
-    run = p[-1] - p[0]
+    run = np.asarray(travel, float).copy()
     run[2] = 0.0
     axis = run / np.linalg.norm(run) if np.linalg.norm(run) > 1e-6 else np.array([1.0, 0.0, 0.0])
-    side = np.array([-axis[1], axis[0], 0.0])
-    if float(np.dot(np.asarray(follower_start, float) - p.mean(axis=0), side)) < 0.0:
+    side = np.array([-axis[1], axis[0], 0.0])  # left of the travel
+    if float(np.dot(np.asarray(side_of, float) - np.asarray(center, float), side)) < 0.0:
         side = -side
-    d = -(side * 0.85 + axis * -0.25)  # camera on the follower's side, a little behind the middle
-    d[2] = 0.0
+    # the camera stands at center + side (and a little behind): it looks along -side, a bit forward
+    d = -side * 0.9 + axis * 0.3
     d /= np.linalg.norm(d)
-    down = math.radians(32.0)
+    down = math.radians(down_deg)
     out = d * math.cos(down) + np.array([0.0, 0.0, -math.sin(down)])
     return out / np.linalg.norm(out)
 

@@ -94,7 +94,7 @@ class Control:
     @property
     def help(self) -> str:
         info = self.info
-        return self.hint or f"{info.doc}; allowed: {info.allowed}"
+        return f"{self.hint or info.doc}; allowed: {info.allowed}"
 
 
 # --- the derived leader speed and heading ---------------------------------------------------
@@ -474,23 +474,27 @@ class ControlPanel:
         label = c.display_label
 
         def fire() -> None:
-            with self._lock:
-                if self._timers.get(label) is not timer:
-                    return
-                del self._timers[label]
-                if not same_value(self.handles[label].value, raw):
-                    return  # it changed meanwhile (that change was handled on its own)
-                in_use = control_value(self.current, c, memory=self.memory)
-                self._suppress += 1
-                try:
-                    self._display(c, in_use)
-                finally:
-                    self._suppress -= 1
-                shown = _show(in_use)
-                line = f"{message}; kept {c.display_label} = {shown}"
-                self.rejected.append(line)
-            log.warning("workbench: rejected setting: %s", line)
-            self._on_reject("Value not accepted", f"{message}. {c.display_label} stays at {shown}.")
+            try:
+                with self._lock:
+                    if self._timers.get(label) is not timer:
+                        return
+                    if not same_value(self.handles[label].value, raw):
+                        return  # it changed meanwhile (that change was handled on its own)
+                    in_use = control_value(self.current, c, memory=self.memory)
+                    self._suppress += 1
+                    try:
+                        self._display(c, in_use)
+                    finally:
+                        self._suppress -= 1
+                    shown = _show(in_use)
+                    line = f"{message}; kept {c.display_label} = {shown}"
+                    self.rejected.append(line)
+                log.warning("workbench: rejected setting: %s", line)
+                self._on_reject("Value not accepted", f"{message}. {c.display_label} stays at {shown}.")
+            finally:
+                with self._lock:  # only now: `pending_rejections` counts until the report is out
+                    if self._timers.get(label) is timer:
+                        del self._timers[label]
 
         timer = threading.Timer(self._reject_delay if self._reject_delay > 0 else 0.0, fire)
         timer.daemon = True

@@ -23,7 +23,6 @@ REPLAN_RGB = (60, 60, 70)
 PAPER_RGB = (120, 50, 220)
 SAFETY_RGB = (80, 140, 230)
 GHOST_RGB = (150, 150, 150)
-OUTLINE_RGB = (10, 60, 25)
 INTERCEPT_RGB = (110, 115, 130)
 
 
@@ -49,7 +48,7 @@ def _swatch(color: tuple[int, int, int], shape: str) -> str:
     c = _rgb(color)
     styles = {
         "line": f"width:22px;height:0;border-top:2px solid {c}",
-        "bold": f"width:22px;height:5px;background:{c};outline:1.5px solid {_rgb(OUTLINE_RGB)}",
+        "bold": f"width:22px;height:5px;background:{c}",
         "thin": f"width:22px;height:0;border-top:1px solid {c}",
         "faint": f"width:22px;height:0;border-top:2px dashed {c}",
         "dot": f"width:8px;height:8px;border-radius:50%;background:{c};margin:0 7px",
@@ -66,7 +65,7 @@ def colour_bar_html() -> str:
     lo, hi = 10 ** -RATIO_DECADES, 10 ** RATIO_DECADES
     return (
         '<div style="margin-top:6px">'
-        '<div style="font-size:11px;color:#333">hypothesis weight ÷ mean weight of the set (log scale)</div>'
+        '<div style="color:#333">colour: hypothesis weight ÷ mean weight of its set (log scale)</div>'
         f'<div data-role="colour-bar" style="height:9px;border-radius:2px;background:linear-gradient(90deg, {stops})"></div>'
         '<div style="display:flex;justify-content:space-between;font-size:10.5px;color:#444">'
         f"<span>≤ {lo:g}×</span><span>1× (uniform)</span><span>≥ {hi:g}×</span></div></div>"
@@ -85,31 +84,32 @@ def legend_html(*, replan_time: float | None, n_l: int | None, n_particles: int,
     stamp = "–" if replan_time is None else f"{replan_time:.2f} s"
     now = "–" if t is None else f"{t:.2f} s"
     rows = [
-        (_swatch(LEADER_RGB, "line"), "leader, flown (dashed: still to fly)"),
-        (_swatch(FOLLOWER_RGB, "line"), "follower, flown (dashed: still to fly)"),
+        (_swatch(LEADER_RGB, "line"), "leader, flown (pale: to come)"),
+        (_swatch(FOLLOWER_RGB, "line"), "follower, flown (pale: to come)"),
         (_swatch(PLAN_RGB, "bold"), "plan in force"),
-        (_swatch(CANDIDATE_RGB, "thin"), "candidate paths of the last re-plan"),
-        (_swatch((90, 200, 120), "diamond"), f"n_L set planned to{'' if n_l is None else f' ({n_l})'}, "
-                                             f"moved on to {now}"),
-        (_swatch((59, 82, 139), "dot"), f"particles ({n_particles} drawn) at the re-plan, t = {stamp}"),
-        (_swatch(INTERCEPT_RGB, "ball"), "predicted interception points (green: selected)"),
-        (_swatch(SWITCH_RGB, "ball"), "phase switch of the plan in force"),
-        (_swatch(REPLAN_RGB, "dot"), "re-plan instants on the flown track"),
-        (_swatch(SAFETY_RGB, "disc"), "safety sphere R_s around the docking point"),
-        (_swatch(GHOST_RGB, "faint"), "previous run (before the last change)"),
-        (_swatch(PAPER_RGB, "line"), "paper-literal path (when shown)"),
+        (_swatch(CANDIDATE_RGB, "thin"), "candidate paths"),
+        (_swatch((90, 200, 120), "diamond"), f"n_L set{'' if n_l is None else f' ({n_l})'} at t = {now}"),
+        (_swatch((59, 82, 139), "dot"), f"{n_particles} particles at t = {stamp}"),
+        (_swatch(INTERCEPT_RGB, "ball"), "interception points (green: selected)"),
+        (_swatch(SWITCH_RGB, "ball"), "phase switch"),
+        (_swatch(REPLAN_RGB, "dot"), "re-plan instants"),
+        (_swatch(SAFETY_RGB, "disc"), "safety sphere R_s"),
+        (_swatch(GHOST_RGB, "faint"), "previous run"),
+        (_swatch(PAPER_RGB, "line"), "paper-literal path"),
     ]
     body = "".join(
-        f'<div style="display:flex;align-items:center;gap:6px;line-height:1.35">'
-        f'<span style="width:26px;display:inline-flex;justify-content:center">{sw}</span>'
+        f'<div style="display:flex;align-items:center;gap:4px;line-height:1.25">'
+        f'<span style="width:24px;flex:none;display:inline-flex;justify-content:center">{sw}</span>'
         f"<span>{html.escape(text)}</span></div>"
         for sw, text in rows
     )
-    return (f'<div data-role="scene-legend" style="font-size:11.5px;color:#222">{body}{colour_bar_html()}'
-            f'<div style="font-size:10.5px;color:#555;margin-top:4px">grid: {GRID_NOTE}</div></div>')
+    return (f'<div data-role="scene-legend" style="font-size:10.5px;color:#222;display:grid;'
+            f'grid-template-columns:1fr 1fr;column-gap:8px">{body}</div>'
+            f'<div style="font-size:10.5px">{colour_bar_html()}'
+            f'<div style="color:#555;margin-top:2px">grid: {GRID_NOTE}</div></div>')
 
 
-GRID_NOTE = "1 m cells, 1 m below the lowest point of the flight; grey lines drop each vehicle onto it"
+GRID_NOTE = "1 m cells, 1 m below the flight's lowest point; thin grey lines drop the vehicles onto it"
 
 
 def status_html(lines: list[tuple[str, str]], *, min_lines: int = 3) -> str:

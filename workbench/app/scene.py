@@ -24,7 +24,6 @@ import viser
 from workbench.app.legend import (
     GHOST_RGB,
     INTERCEPT_RGB,
-    OUTLINE_RGB,
     PAPER_RGB,
     REPLAN_RGB,
     SAFETY_RGB,
@@ -203,6 +202,13 @@ class SceneData:
         p = self.follower_p if which == "follower" else self.leader_p
         rows = self.track_rows[self.track_rows < i]
         pts = np.concatenate([p[rows], p[i : i + 1]], axis=0)
+        return segments(pts).astype(np.float32) if pts.shape[0] >= 2 else _empty_segments()
+
+    def future_track(self, which: str, i: int) -> np.ndarray:
+        """The part of a track still to fly after log row ``i`` (segments, float32)."""
+        p = self.follower_p if which == "follower" else self.leader_p
+        rows = self.track_rows[self.track_rows > i]
+        pts = np.concatenate([p[i : i + 1], p[rows]], axis=0)
         return segments(pts).astype(np.float32) if pts.shape[0] >= 2 else _empty_segments()
 
     @property
@@ -424,10 +430,8 @@ class SceneView:
         h["drop_lines"] = line("/tracks/drop_lines", e, (140, 140, 150), thickness=1.0, thickness_units="screen")
         h["candidates"] = line("/plan/candidates", e, CANDIDATE_RGB, thickness=1.0, thickness_units="screen",
                                visible=False)
-        # the plan in force on top of the candidate fan: a wide dark outline under a bright line
-        h["plan_outline"] = line("/plan/selected_outline", e, OUTLINE_RGB, thickness=8.0, thickness_units="screen",
-                                 visible=False)
-        h["plan"] = line("/plan/selected", e, PLAN_RGB, thickness=5.0, thickness_units="screen", visible=False)
+        # the plan in force reads above the candidate fan: wide and saturated against thin and pale
+        h["plan"] = line("/plan/selected", e, PLAN_RGB, thickness=6.0, thickness_units="screen", visible=False)
         h["paper"] = line("/plan/paper_literal", e, PAPER_RGB, thickness=2.5, thickness_units="screen", visible=False)
         h["switch"] = sc.add_icosphere("/plan/switch", radius=0.22, color=SWITCH_RGB, visible=False)
         h["intercept_selected"] = sc.add_icosphere("/plan/intercept_selected", radius=0.2, color=PLAN_RGB,
@@ -461,8 +465,6 @@ class SceneView:
         self.picked = None
         h["picked"].visible = False
         h["grid"].position = (0.0, 0.0, data.floor_z)
-        h["leader_track"].points = data.leader_track
-        h["follower_track"].points = data.follower_track
         if self._ghost is not None:
             h["ghost"].points = self._ghost
         if data.replan_points.shape[0]:
@@ -499,7 +501,7 @@ class SceneView:
                 h[key].visible = live and on[key]
         j = self._j
         in_force = have and d is not None and 0 <= j < d.plan_paths.shape[0]
-        h["plan"].visible = h["plan_outline"].visible = in_force and on["plan"]
+        h["plan"].visible = in_force and on["plan"]
         h["switch"].visible = in_force and on["plan"] and bool(d.plan_has_switch[j])
         sel = live and d.replans[k].selected >= 0
         h["intercept_selected"].visible = bool(sel and on["intercepts"])
@@ -557,6 +559,8 @@ class SceneView:
             h["safety"].position = lp + d.dock_offset
             h["leader_past"].points = d.past_track("leader", i)
             h["follower_past"].points = d.past_track("follower", i)
+            h["leader_track"].points = d.future_track("leader", i)
+            h["follower_track"].points = d.future_track("follower", i)
             floor = np.float32(d.floor_z)
             drops = np.array([[lp, [lp[0], lp[1], floor]], [fp, [fp[0], fp[1], floor]]], dtype=np.float32)
             h["drop_lines"].points = drops
@@ -587,7 +591,7 @@ class SceneView:
         if j != self._j:
             self._j = j
             if 0 <= j < d.plan_paths.shape[0]:
-                h["plan"].points = h["plan_outline"].points = d.plan(j)
+                h["plan"].points = d.plan(j)
                 if d.plan_has_switch[j]:
                     h["switch"].position = d.plan_switch[j]
         if self.picked is not None and self.picked[0] != k:

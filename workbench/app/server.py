@@ -417,11 +417,12 @@ class Workbench:
                 hint="Whole mission: fit it from the current direction. Follow: keep a vehicle in the middle.")
             self.gui_reset_view = gui.add_button("Reset view", icon=viser.Icon.FOCUS_CENTERED,
                                                  hint="The default view of the whole mission; stops following")
-            self.gui_layers = {key: gui.add_checkbox(text, initial_value=True, hint=f"Show {text.lower()}")
-                               for key, text in LAYERS}
             self.gui_paper = gui.add_checkbox("Show paper-literal path", initial_value=False,
                                               hint="The paper's own (uncorrected) solution from the start, "
                                                    "to the first plan's hypothesis")
+            with gui.add_folder("Layers", expand_by_default=False):
+                self.gui_layers = {key: gui.add_checkbox(text, initial_value=True, hint=f"Show {text.lower()}")
+                                   for key, text in LAYERS}
         for name in (PLANNER_FOLDER, ESTIMATOR_FOLDER, START_FOLDER, MISSION_FOLDER):
             folders[name] = gui.add_folder(name, expand_by_default=name in (PLANNER_FOLDER,))
         self.panel = ControlPanel(gui, base, on_change=self._on_control, on_reject=self._on_reject,
@@ -479,7 +480,7 @@ class Workbench:
         legend = gui.add_panel()
         with legend.add_tab("Legend", viser.Icon.INFO_CIRCLE):
             self.gui_legend = gui.add_html(legend_html(replan_time=None, n_l=None, n_particles=0, t=None))
-        legend.float(x=-12, y=-12, width=300)
+        legend.float(x=-12, y=-12, width=360)
         self.legend_panel = legend
 
     def _guard(self, fn: Callable[[viser.GuiEvent], None]) -> Callable[[viser.GuiEvent], None]:
@@ -701,11 +702,14 @@ class Workbench:
 
     # --- camera ------------------------------------------------------------------------------
     def _client_view(self, client: viser.ClientHandle) -> cam.View | None:
-        c = client.camera
         try:
+            c = client.camera
             return cam.View(position=np.asarray(c.position, float), look_at=np.asarray(c.look_at, float),
                             fov=float(c.fov), aspect=float(c.aspect))
         except (AssertionError, ZeroDivisionError):  # the tab has not reported its camera yet
+            return None
+        except Exception as exc:  # a tab closing right now
+            log.debug("workbench: no camera for a tab: %s", exc)
             return None
 
     def _apply_view(self, client: viser.ClientHandle, view: cam.View) -> None:
@@ -727,9 +731,17 @@ class Workbench:
         if keep_direction and current is not None:
             f, _, _ = current.basis()
         else:
-            start = d.follower_p[0] if d is not None else np.asarray(self._base.follower.start)
-            f = cam.viewing_direction(points, start)
+            f = self._default_direction(points)
         return cam.frame_points(points, f, fov=fov, aspect=aspect)
+
+    def _default_direction(self, points: np.ndarray) -> np.ndarray:
+        d = self.scene.data
+        if d is not None:
+            travel, start = d.leader_p[-1] - d.leader_p[0], d.follower_p[0]
+        else:
+            travel, start = np.asarray(self._base.leader.velocity), np.asarray(self._base.follower.start)
+        center = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        return cam.viewing_direction(travel, start, center)
 
     def reset_view(self, client: viser.ClientHandle | None) -> None:
         """The default view of the whole mission; stops following (every tab when ``client`` is None)."""
@@ -785,8 +797,12 @@ class Workbench:
     def _set_initial_camera(self, scenario: Scenario) -> None:
         pts = np.array([scenario.leader.start, scenario.follower.start,
                         np.asarray(scenario.leader.start) + np.asarray(scenario.leader.velocity) * 8.0])
-        view = cam.frame_points(pts, cam.viewing_direction(pts, np.asarray(scenario.follower.start)))
+        center = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        direction = cam.viewing_direction(np.asarray(scenario.leader.velocity), np.asarray(scenario.follower.start),
+                                          center)
+        view = cam.frame_points(pts, direction)
         ic = self.server.initial_camera
+        ic.fov = cam.DEFAULT_FOV  # narrower than viser's 75°: less distortion, the vehicles larger
         ic.up = (0.0, 0.0, 1.0)
         ic.position = tuple(float(x) for x in view.position)
         ic.look_at = tuple(float(x) for x in view.look_at)

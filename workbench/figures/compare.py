@@ -166,7 +166,7 @@ def figure_snap_split(batch: "MissionBatch", others: Sequence["MissionBatch"] = 
                             f"{name}, flown (mean {m['snap_xy_flown']:.3g} m/s⁴)", color, width=1.3, dash="dot",
                             row=2, group=f"{name}-flown"))
     layout = st.stacked_layout(title="Snap in xy: reference and flown, greedy vs naive (paper Fig 8)",
-                               ylabels=["reference |snap_xy| (m/s⁴)", "flown |snap_xy| (m/s⁴)"])
+                               ylabels=["reference (m/s⁴)", "flown (m/s⁴)"])
     layout["yaxis"]["type"] = layout["yaxis2"]["type"] = "log"
     return st.figure(data, layout)
 
