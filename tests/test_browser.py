@@ -1,15 +1,19 @@
 """The workbench in a real browser: headless Chromium (Debian's) driven by Playwright.
 
-Screenshots go to ``test-artifacts/`` (git-ignored) for a person to look at.
+Screenshots go to ``test-artifacts/`` (git-ignored) for a person to look at.  Every test
+starts from the default preset and checks what the browser shows against the server.
 """
 
 from __future__ import annotations
 
+import io
+import json
 import os
 import re
 import socket
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -24,7 +28,7 @@ pytestmark = [
 ]
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
-FIVE = ("w1", "w2", "R_s", "Leader speed", "Noise")
+FIVE = ("w1 (m²/s²)", "w2 (m²/s²)", "R_s (m)", "Leader speed (m/s)", "Noise σ (m)")
 
 
 def free_port() -> int:
@@ -56,19 +60,23 @@ def browser_context() -> Iterator[Any]:
         ctx.close()
 
 
-def open_page(ctx: Any, wb: Any) -> Any:
-    page = ctx.new_page()
-    page.goto(wb.url)
-    slider_thumb(page, "w1").wait_for(timeout=60000)
-    page.get_by_text("Docked in").first.wait_for(timeout=60000)
-    page.wait_for_timeout(2500)  # first frames, plotly.js
-    # viser's own "software WebGL" notice would cover part of the scene in screenshots
+def close_notifications(page: Any) -> None:
     close = page.locator(".mantine-Notification-root button")
     for _ in range(close.count()):
         try:
             close.first.click(timeout=2000)
         except Exception:  # it closed itself meanwhile
             pass
+
+
+def open_page(ctx: Any, wb: Any) -> Any:
+    page = ctx.new_page()
+    page.goto(wb.url)
+    slider_thumb(page, FIVE[0]).wait_for(timeout=60000)
+    page.locator("[data-role=status]").filter(has_text="Docked in").first.wait_for(timeout=60000)
+    page.wait_for_function("window.__workbench && window.__workbench.plotlyReady", timeout=60000)
+    page.wait_for_timeout(1500)  # first frames
+    close_notifications(page)  # viser's own "software WebGL" notice covers part of the scene
     page.evaluate(VISIBLE_PROBE_JS)
     page.wait_for_timeout(300)
     return page
@@ -77,6 +85,19 @@ def open_page(ctx: Any, wb: Any) -> Any:
 @pytest.fixture(scope="module")
 def page(browser_context: Any, wb: Any) -> Any:
     return open_page(browser_context, wb)
+
+
+@pytest.fixture()
+def fresh(page: Any, wb: Any) -> Any:
+    """The page on the default preset, nothing pending, no notifications in the way."""
+    wb.set_playing(False)
+    if wb.drawn_scenario != wb._base or wb._base_label != "default" or wb.scenario_from_controls() != wb._base:
+        wb.load_preset("default")
+    assert wb.wait_idle(60)
+    page.wait_for_timeout(600)
+    close_notifications(page)
+    page.mouse.move(700, 880)  # no hint tooltip over the panel
+    return page
 
 
 def wait_until(pred: Any, timeout: float = 30.0) -> None:
@@ -96,21 +117,35 @@ def wait_canvas_change(page: Any, before: int, timeout_ms: float = 15000) -> Non
     page.wait_for_function(f"window.__probe.sig !== {before}", timeout=timeout_ms, polling=50)
 
 
-def value_box(page: Any, label: str) -> Any:
-    """The number box beside a slider."""
+def label_for(page: Any, label: str) -> str:
     lab = page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).first
-    target = lab.get_attribute("for")
-    return page.locator(f'[id="{target}"]').locator("xpath=../..").locator("input[inputmode=decimal]")
+    return str(lab.get_attribute("for"))
+
+
+def value_box(page: Any, label: str) -> Any:
+    """The number box beside a slider (or the box of a number input)."""
+    root = page.locator(f'[id="{label_for(page, label)}"]')
+    return root.locator("xpath=..").locator("input:not([type=hidden])").first
+
+
+def type_value(page: Any, label: str, text: str) -> None:
+    box = value_box(page, label)
+    box.scroll_into_view_if_needed()
+    box.fill(text)
+    box.press("Enter")
 
 
 def move_slider(page: Any, label: str, fraction: float) -> float:
     """Click a slider's track; returns its new value once the page shows it."""
     thumb = slider_thumb(page, label)
+    thumb.scroll_into_view_if_needed()
     before = thumb.get_attribute("aria-valuenow")
     click_slider(page, label, fraction)
     deadline = time.time() + 10
     while thumb.get_attribute("aria-valuenow") == before:
-        assert time.time() < deadline, f"slider {label!r} did not move"
+        if time.time() > deadline:
+            page.screenshot(path=str(ARTIFACTS / "failed_slider.png"))
+            raise AssertionError(f"slider {label!r} did not move")
         page.wait_for_timeout(20)
     return float(thumb.get_attribute("aria-valuenow"))
 
@@ -119,28 +154,59 @@ def notification_with(page: Any, text: str) -> Any:
     return page.locator(".mantine-Notification-root").filter(has_text=text)
 
 
-def test_page_loads_with_scene_controls_and_plots(page: Any, wb: Any) -> None:
-    for label in (*FIVE, "q", "c", "n_L max", "Seed", "Estimator", "Strategy", "Re-plan period",
-                  "Show paper-literal path", "Time (s)", "Speed", "Preset"):
+def scene_canvas(page: Any) -> Any:
+    """The 3-D view's canvas (three.js), not the probe's."""
+    return page.locator('canvas[data-engine^="three.js"]').first
+
+
+def the_client(wb: Any) -> Any:
+    clients = list(wb.server.get_clients().values())
+    assert len(clients) == 1, "one tab expected"
+    return clients[0]
+
+
+def shot(page: Any, name: str) -> None:
+    page.mouse.move(700, 880)
+    page.wait_for_timeout(400)
+    page.screenshot(path=str(ARTIFACTS / name))
+
+
+# --- loading, layout ---------------------------------------------------------------------------------
+
+
+def test_page_loads_with_title_controls_legend_plots_and_cursor(page: Any, wb: Any) -> None:
+    assert page.title() == "Aerial Docking Workbench"
+    for label in (*FIVE, "q (1/s²)", "c", "n_L max", "Seed", "Estimator", "Strategy", "Re-plan period (s)",
+                  "Velocity noise σ (m/s)", "Leader heading (°)", "Time limit (s)", "r_dock (m)",
+                  "Show paper-literal path", "Time (s)", "Speed", "Preset", "Name"):
         assert page.locator("label").filter(has_text=re.compile(rf"^{re.escape(label)}$")).count() >= 1, label
-    assert page.get_by_role("button", name="Play").count() == 1
-    assert page.get_by_text("Position vs time (Fig 7)").count() >= 1
+    for name in ("Play", "◀ re-plan", "re-plan ▶", "Reset view", "Whole mission", "Follow leader",
+                 "Follow follower", "Reset to preset"):
+        assert page.get_by_role("button", name=name).count() == 1, name
+    legend = page.locator("[data-role=scene-legend]")
+    assert legend.is_visible() and "plan in force" in legend.inner_text()
+    bar = page.locator("[data-role=colour-bar]")
+    assert bar.is_visible() and bar.bounding_box()["width"] > 150
+    assert "1× (uniform)" in page.locator("body").inner_text()
+    assert page.get_by_text("Position vs time, with and without re-planning (Fig 7)").count() >= 1
+    # every plot over time has its cursor at the time shown
+    x0 = page.evaluate("""() => [...document.querySelectorAll('.js-plotly-plot')]
+        .filter(d => d.layout && d.layout.meta && d.layout.meta.time_cursor)
+        .map(d => d.layout.shapes.find(s => s.name === 'time-cursor').x0)""")
+    assert len(x0) == 4 and all(x == pytest.approx(wb.timeline.t) for x in x0)
     assert page.evaluate("window.__probe.frames") > 0 and page.evaluate("window.__probe.err || null") is None
-    page.screenshot(path=str(ARTIFACTS / "01_loaded.png"))
+    shot(page, "01_loaded.png")
 
 
-# where on each track to click: a clearly different, valid value (w1 ≈ 2.0, w2 ≈ 2.5,
-# R_s ≈ 1.3 m, leader speed 3 m/s, noise 1 m).  Clicks, not arrow keys: viser's camera
-# listens to the arrow keys too.
-CLICK_AT = {"w1": 0.2, "w2": 0.25, "R_s": 0.12, "Leader speed": 0.2, "Noise": 0.2}
+CLICK_AT = {"w1 (m²/s²)": 0.2, "w2 (m²/s²)": 0.25, "R_s (m)": 0.12, "Leader speed (m/s)": 0.2, "Noise σ (m)": 0.2}
 
 
 @pytest.mark.parametrize("label", FIVE)
-def test_each_named_slider_moves_and_the_scene_changes(page: Any, wb: Any, label: str) -> None:
+def test_each_named_slider_moves_and_the_scene_changes(fresh: Any, wb: Any, label: str) -> None:
+    page = fresh
     thumb = slider_thumb(page, label)
     assert thumb.count() == 1, f"slider {label!r} not found by its label"
     start = float(thumb.get_attribute("aria-valuenow"))
-    wb.wait_idle(60)
     seq, sig = wb.stats.drawn_seq, canvas_sig(page)
     moved = move_slider(page, label, CLICK_AT[label])
     assert moved != start
@@ -149,51 +215,310 @@ def test_each_named_slider_moves_and_the_scene_changes(page: Any, wb: Any, label
     assert wb.wait_idle(60)
     drawn = wb.drawn_scenario
     shown = {"w1": drawn.planner.w1, "w2": drawn.planner.w2, "R_s": drawn.planner.r_s,
-             "Leader speed": float(np.linalg.norm(drawn.leader.velocity)), "Noise": drawn.estimator.noise}[label]
+             "Leader speed": float(np.linalg.norm(drawn.leader.velocity)),
+             "Noise σ": drawn.estimator.noise}[label.split(" (")[0]]
     assert shown == pytest.approx(moved), "the scene on the server is not the slider's value"
     wait_canvas_change(page, sig)  # and the browser shows something new
-    page.mouse.move(700, 880)  # no hint tooltip over the panel
-    page.wait_for_timeout(300)
-    page.screenshot(path=str(ARTIFACTS / f"02_slider_{label.replace(' ', '_')}.png"))
+    shot(page, f"02_slider_{label.split(' (')[0].replace(' ', '_')}.png")
 
 
-def test_choose_a_preset(page: Any, wb: Any) -> None:
-    from workbench.scenario import Scenario
+# --- item 1: every flown mission is drawn ----------------------------------------------------------------
 
-    lab = page.locator("label").filter(has_text=re.compile(r"^Preset$")).first
-    page.locator(f'[id="{lab.get_attribute("for")}"]').click()
-    options = page.get_by_role("option")
-    names = options.all_inner_texts()
-    assert "paper_fig6_speed_3" in names and "default" in names
+
+def test_R_s_5_draws_the_mission_with_a_warning_and_the_controls_do_not_move(fresh: Any, wb: Any) -> None:
+    page = fresh
+    y_before = page.get_by_text("Key parameters").first.bounding_box()["y"]
     sig = canvas_sig(page)
-    page.get_by_role("option", name="paper_fig6_speed_3").click()
-    wait_until(lambda: wb._preset.value == "paper_fig6_speed_3")
+    type_value(page, "R_s (m)", "5")
+    wait_until(lambda: wb.drawn_scenario.planner.r_s == 5.0, 30)
     assert wb.wait_idle(60)
-    target = Scenario.load("paper_fig6_speed_3")
-    assert wb.drawn_scenario == target
-    page.wait_for_function(
-        "() => [...document.querySelectorAll('[role=slider]')].some(e => e.getAttribute('aria-valuenow') === '3')"
-    )
-    assert slider_thumb(page, "Leader speed").get_attribute("aria-valuenow") == "3"
-    assert slider_thumb(page, "Noise").get_attribute("aria-valuenow") == "0"
     wait_canvas_change(page, sig)
+    status = page.locator("[data-role=status]")
+    status.filter(has_text="6.40 m apart").wait_for(timeout=10000)
+    text = status.inner_text()
+    assert "Docked in" in text and "R_s = 5 m" in text and "from the follower" in text
+    assert page.get_by_text("No valid plan").count() == 0
+    # the status block keeps its height: nothing below it moved
+    assert page.get_by_text("Key parameters").first.bounding_box()["y"] == pytest.approx(y_before, abs=1)
+    shot(page, "03_R_s_5_drawn_with_warning.png")
+
+
+# --- item 2: honest controls ----------------------------------------------------------------------------
+
+
+def test_w1_minus_one_leaves_box_thumb_and_scene_at_the_value_in_use(fresh: Any, wb: Any) -> None:
+    page = fresh
+    good, runs = wb.drawn_scenario, wb.stats.runs
     page.wait_for_timeout(500)
-    page.screenshot(path=str(ARTIFACTS / "03_preset_fig6_speed_3.png"))
+    sig = canvas_sig(page)
+    box = value_box(page, "w1 (m²/s²)")
+    box.fill("-1")
+    note = notification_with(page, "Value not accepted")
+    note.first.wait_for(timeout=10000)
+    body = note.first.inner_text()
+    assert "planner.w1 = -1.0 is not allowed" in body and "> 0 and ≤ 10000" in body and "stays at 1.5" in body
+    page.wait_for_function(f"document.getElementById('{label_for(page, 'w1 (m²/s²)')}')"
+                           ".parentElement.querySelector('input:not([type=hidden])').value === '1.5'", timeout=10000)
+    assert slider_thumb(page, "w1 (m²/s²)").get_attribute("aria-valuenow") == "1.5"
+    assert wb.wait_idle(60)
+    assert wb.drawn_scenario == good and wb.stats.runs == runs
+    page.wait_for_timeout(400)
+    assert canvas_sig(page) == sig, "the scene changed although the value was refused"
+    shot(page, "04_w1_refused.png")
 
 
-def test_save_preset_downloads_a_valid_toml(page: Any, wb: Any) -> None:
+def test_letters_in_a_number_box_are_refused_with_a_notice(fresh: Any, wb: Any) -> None:
+    page = fresh
+    box = value_box(page, "w2 (m²/s²)")
+    box.click()
+    box.press("Control+a")
+    page.keyboard.type("abc")
+    notice = page.locator("#wb-input-notice")
+    notice.wait_for(state="visible", timeout=5000)
+    assert "not part of a number" in notice.inner_text()
+    assert box.input_value() == "1.8" and wb.scenario_from_controls().planner.w2 == 1.8
+    # "1e6": the e is refused out loud, and what the box then holds is what runs, thumb included
+    box.press("Control+a")
+    page.keyboard.type("1e6")
+    assert "1e6 is 1000000" in notice.inner_text()
+    wait_until(lambda: wb.scenario_from_controls().planner.w2 == 16.0)
+    assert wb.wait_idle(60)
+    assert box.input_value() == "16"
+    page.wait_for_function(
+        f"document.querySelector('[id=\"{label_for(page, 'w2 (m²/s²)')}\"] [role=slider]')"
+        ".getAttribute('aria-valuenow') === '16'", timeout=10000)
+    shot(page, "05_letters_refused.png")
+
+
+def test_replan_period_002_runs_at_002(fresh: Any, wb: Any) -> None:
+    page = fresh
+    page.get_by_text("Mission", exact=True).first.click()  # open the folder
+    type_value(page, "Re-plan period (s)", "0.02")
+    wait_until(lambda: wb.drawn_scenario.mission.replan_period == 0.02, 60)
+    assert wb.wait_idle(60)
+    assert value_box(page, "Re-plan period (s)").input_value() == "0.02"
+    assert not notification_with(page, "Value not accepted").count()
+    assert len(wb.batch.records) > 100  # re-planned every 0.02 s
+    shot(page, "06_replan_0.02.png")
+    page.get_by_text("Mission", exact=True).first.click()
+
+
+# --- item 3: camera ---------------------------------------------------------------------------------------
+
+
+def test_camera_after_a_leader_speed_change_contains_both_vehicles_at_docking(fresh: Any, wb: Any) -> None:
+    from workbench.app import camera as cam
+
+    page = fresh
+    client = the_client(wb)
+    d = wb.scene.data
+    # look closely at the start first: the docking end is out of view
+    wb._apply_view(client, cam.View(position=d.follower_p[0] + np.array([0.0, -4.0, 2.0]),
+                                    look_at=d.follower_p[0].astype(float)))
+    page.wait_for_timeout(800)
+    sig = canvas_sig(page)
+    type_value(page, "Leader speed (m/s)", "7")
+    wait_until(lambda: np.linalg.norm(wb.drawn_scenario.leader.velocity) == 7.0, 30)
+    assert wb.wait_idle(60)
+    wait_canvas_change(page, sig)
+    page.wait_for_timeout(800)
+    d = wb.scene.data
+    view = wb._client_view(client)  # what the browser reports its camera to be
+    at_dock = np.array([d.leader_p[-1], d.follower_p[-1]], dtype=float)
+    assert view.sees(at_dock).all(), view.project(at_dock)
+    assert view.sees(np.array([d.follower_p[0], d.leader_p[0]], dtype=float)).all()
+    shot(page, "07_camera_after_speed_change.png")
+
+
+def test_follow_and_reset_view(fresh: Any, wb: Any) -> None:
+    page = fresh
+    client = the_client(wb)
+    page.get_by_role("button", name="Follow follower").click()
+    wait_until(lambda: wb.camera_mode.get(client.client_id) == "follower")
+    wb.timeline.seek(4.0)
+    page.wait_for_timeout(800)
+    d = wb.scene.data
+    np.testing.assert_allclose(wb._client_view(client).look_at, d.follower_p[d.row(4.0)], atol=1e-3)
+    shot(page, "08_follow_follower.png")
+    page.get_by_role("button", name="Reset view").click()
+    wait_until(lambda: wb.camera_mode.get(client.client_id) == "free")
+    page.wait_for_timeout(800)
+    assert wb._client_view(client).sees(d.key_points()).all()
+    shot(page, "08_reset_view.png")
+
+
+# --- item 4: timeline ------------------------------------------------------------------------------------
+
+
+def test_space_toggles_playback_and_brackets_step_between_re_plans(fresh: Any, wb: Any) -> None:
+    page = fresh
+    wb.timeline.seek(0.0)
+    box = scene_canvas(page).bounding_box()
+    page.mouse.click(box["x"] + box["width"] / 2, box["y"] + 12)  # focus the page (the sky), not an input
+    page.keyboard.press("Space")
+    page.get_by_role("button", name="Pause").wait_for(timeout=10000)
+    page.wait_for_timeout(1000)
+    assert wb.timeline.playing and wb.timeline.t > 0.3
+    shot(page, "09_playing.png")
+    page.keyboard.press("Space")
+    page.get_by_role("button", name="Play").wait_for(timeout=10000)
+    stopped = wb.timeline.t
+    page.wait_for_timeout(400)
+    assert not wb.timeline.playing and wb.timeline.t == stopped
+    times = wb.scene.data.replan_times
+    nxt = float(times[times > stopped + 1e-6][0])
+    page.keyboard.press("]")
+    wait_until(lambda: wb.timeline.t == pytest.approx(nxt))
+    page.keyboard.press("]")
+    wait_until(lambda: wb.timeline.t == pytest.approx(float(times[times > nxt + 1e-6][0])))
+    page.keyboard.press("[")
+    wait_until(lambda: wb.timeline.t == pytest.approx(nxt))
+    d = wb.scene.data
+    np.testing.assert_allclose(wb.scene.handles["follower"].position, d.follower_p[d.row(nxt)], atol=1e-5)
+
+
+def test_plot_cursor_follows_the_time_and_a_click_seeks(fresh: Any, wb: Any) -> None:
+    page = fresh
+    wb.timeline.seek(3.0)
+    page.wait_for_function("""() => [...document.querySelectorAll('.js-plotly-plot')]
+        .filter(d => d.layout && d.layout.meta && d.layout.meta.time_cursor)
+        .every(d => d.layout.shapes.find(s => s.name === 'time-cursor').x0 === 3)""", timeout=10000)
+    # click the Fig 7 plot at a third of its x axis: the time jumps there
+    target = page.evaluate("""() => {
+        const d = [...document.querySelectorAll('.js-plotly-plot')].find(d => d.layout.meta && d.layout.meta.time_cursor);
+        const xa = d._fullLayout.xaxis, ya = d._fullLayout.yaxis, r = d.getBoundingClientRect();
+        const px = xa._offset + xa._length / 3, py = ya._offset + ya._length / 2;
+        return {x: r.left + px, y: r.top + py, t: xa.p2d(xa._length / 3)};
+    }""")
+    page.mouse.click(target["x"], target["y"])
+    wait_until(lambda: abs(wb.timeline.t - 3.0) > 0.05, 10)
+    assert wb.timeline.t == pytest.approx(target["t"], abs=0.6)  # the nearest logged point's time
+    page.wait_for_timeout(500)
+    shot(page, "10_plot_click_seek.png")
+
+
+# --- items 5, 6: layers, inspection ------------------------------------------------------------------------
+
+
+def test_a_candidate_click_shows_its_numbers(fresh: Any, wb: Any) -> None:
+    page = fresh
+    wb.timeline.seek(2.0)
+    page.wait_for_timeout(800)
+    d = wb.scene.data
+    k = d.replan_index(2.0)
+    rv = d.replans[k]
+    view = wb._client_view(the_client(wb))
+    proj = view.project(rv.intercepts.astype(float))
+    inside = np.flatnonzero((np.abs(proj[:, 0]) < 0.9) & (np.abs(proj[:, 1]) < 0.9) & (proj[:, 2] > 0))
+    inside = [m for m in inside if m != rv.selected]
+    assert inside, "no interception point in view"
+    box = scene_canvas(page).bounding_box()
+    for m in inside[:6]:  # the first one not hidden behind another node
+        x = box["x"] + (proj[m, 0] + 1) / 2 * box["width"]
+        y = box["y"] + (1 - proj[m, 1]) / 2 * box["height"]
+        page.mouse.click(x, y)
+        try:
+            wait_until(lambda: wb.picked is not None, 3)
+            break
+        except AssertionError:
+            continue
+    assert wb.picked is not None, "no click reached an interception point"
+    k_picked, slot = wb.picked
+    rec = wb.batch.records[k_picked]
+    plan = rec.candidate_plan(0)
+    pick = page.locator("text=Picked").first
+    pick.wait_for(timeout=10000)
+    panel = page.locator("body").inner_text()
+    for value in (f"slot {slot}", f"{plan.t_f[slot]:.3f} s", f"{plan.snap_l2[slot]:.4g}", f"{rec.cost[0, slot]:.4g}"):
+        assert value in panel, value
+    assert wb.scene.handles["picked"].visible
+    shot(page, "11_candidate_clicked.png")
+
+
+def test_layer_toggles_hide_and_show(fresh: Any, wb: Any) -> None:
+    page = fresh
+    wb.timeline.seek(1.0)
+    page.get_by_text("Layers", exact=True).first.click()
+    page.wait_for_timeout(300)
+    sig = canvas_sig(page)
+    page.locator(f'[id="{label_for(page, "Candidate paths")}"]').click()
+    wait_until(lambda: not wb.scene.handles["candidates"].visible)
+    wait_canvas_change(page, sig)
+    shot(page, "12_candidates_hidden.png")
+    sig = canvas_sig(page)
+    page.locator(f'[id="{label_for(page, "Candidate paths")}"]').click()
+    wait_until(lambda: wb.scene.handles["candidates"].visible)
+    wait_canvas_change(page, sig)
+    page.get_by_text("Layers", exact=True).first.click()
+
+
+# --- item 7: the paper's comparisons ---------------------------------------------------------------------
+
+
+def test_paper_tab_shows_fig8_paired_fig6_and_fig3(fresh: Any, wb: Any) -> None:
+    page = fresh
+    wait_until(lambda: wb.comparisons is not None and wb._others_of is wb.batch, 60)
+    page.get_by_role("tab", name="Paper").click()
+    for title in ("Greedy − naive snap over the same seeds (Fig 8)", "Five leader speeds, this planner (Fig 6)",
+                  "Weight study from this start (Fig 3)"):
+        page.get_by_text(title).first.wait_for(timeout=15000)
+    page.wait_for_timeout(800)
+    shot(page, "13_paper_tab.png")
+    page.get_by_role("tab", name="Re-plans").click()
+    page.get_by_text("jump (m/s)").first.wait_for(timeout=10000)
+    shot(page, "14_replans_tab.png")
+    page.get_by_role("tab", name="Plots").click()
+
+
+# --- item 8: presets, save, upload, snapshot -----------------------------------------------------------------
+
+
+def test_modified_marker_reselect_and_reset(fresh: Any, wb: Any) -> None:
     from workbench.scenario import Scenario
 
+    page = fresh
+    type_value(page, "q (1/s²)", "2")
+    wait_until(lambda: wb.drawn_scenario.planner.q == 2.0, 30)
+    wb.wait_idle(60)
+    preset = page.locator(f'[id="{label_for(page, "Preset")}"]')
+    page.wait_for_function(f"document.getElementById('{label_for(page, 'Preset')}').value === 'default (modified)'",
+                           timeout=10000)
+    assert "modified: q" in page.locator("body").inner_text()
+    shot(page, "15_modified.png")
+    preset.click()
+    page.get_by_role("option", name="default", exact=True).click()  # the preset again: reloads it
+    wait_until(lambda: wb.drawn_scenario == Scenario.load("default"), 30)
+    page.wait_for_function(f"document.getElementById('{label_for(page, 'Preset')}').value === 'default'",
+                           timeout=10000)
+    type_value(page, "w2 (m²/s²)", "2.5")
+    wait_until(lambda: wb.drawn_scenario.planner.w2 == 2.5, 30)
+    page.get_by_role("button", name="Reset to preset").click()
+    wait_until(lambda: wb.drawn_scenario == Scenario.load("default"), 30)
+    page.wait_for_function(f"document.getElementById('{label_for(page, 'w2 (m²/s²)')}')"
+                           ".parentElement.querySelector('input:not([type=hidden])').value === '1.8'", timeout=10000)
+
+
+def test_save_preset_downloads_a_valid_toml_with_its_name(fresh: Any, wb: Any) -> None:
+    from workbench.scenario import Scenario
+
+    page = fresh
+    name = page.locator("label").filter(has_text=re.compile(r"^Name$")).first.locator(
+        "xpath=ancestor::div[.//input][1]").locator("input").first
+    name.fill("my docking run")
+    wait_until(lambda: wb.gui_name.value == "my docking run")
     with page.expect_download(timeout=20000) as info:
         page.get_by_role("button", name="Save preset").click()
     download = info.value
-    assert download.suggested_filename.endswith(".toml")
+    assert download.suggested_filename == "my_docking_run.toml"
     text = Path(download.path()).read_text(encoding="utf-8")
-    (ARTIFACTS / f"04_{download.suggested_filename}").write_text(text, encoding="utf-8")
-    assert Scenario.from_toml(text) == wb.scenario_from_controls() == wb.drawn_scenario
+    (ARTIFACTS / f"16_{download.suggested_filename}").write_text(text, encoding="utf-8")
+    saved = Scenario.from_toml(text)
+    assert saved.name == "my docking run"
+    assert saved.to_dict() | {"name": ""} == wb.drawn_scenario.to_dict() | {"name": ""}
 
 
-def test_invalid_uploaded_preset_shows_a_message(page: Any, wb: Any, tmp_path: Path) -> None:
+def test_invalid_uploaded_preset_is_rejected_without_contradiction(fresh: Any, wb: Any, tmp_path: Path) -> None:
+    page = fresh
     bad = tmp_path / "bad_preset.toml"
     bad.write_text("[planner]\nw1 = 2.0\nw9 = 1.0\n", encoding="utf-8")
     good = wb.drawn_scenario
@@ -203,41 +528,94 @@ def test_invalid_uploaded_preset_shows_a_message(page: Any, wb: Any, tmp_path: P
     note = notification_with(page, "planner.w9")
     note.first.wait_for(timeout=20000)
     assert "Preset rejected" in note.first.inner_text()
-    assert wb.drawn_scenario == good
-    page.screenshot(path=str(ARTIFACTS / "05_invalid_upload.png"))
-    note.first.locator("button").first.click()
-
-
-def test_invalid_value_shows_a_notification_and_keeps_the_scene(page: Any, wb: Any) -> None:
-    wb.wait_idle(60)
-    good, sig = wb.drawn_scenario, canvas_sig(page)
-    box = value_box(page, "R_s")
-    box.fill("9")
-    box.press("Enter")
-    wait_until(lambda: wb.controls["R_s"].value == 9.0)
-    note = notification_with(page, "No valid plan")
-    note.first.wait_for(timeout=20000)
-    assert "R_s = 9" in note.first.inner_text()
-    assert wb.wait_idle(60) and wb.drawn_scenario == good
     page.wait_for_timeout(500)
-    assert canvas_sig(page) == sig, "the scene changed although the value was invalid"
-    page.screenshot(path=str(ARTIFACTS / "06_invalid_value.png"))
-    box.fill("1.5")
-    box.press("Enter")
-    wait_until(lambda: wb.controls["R_s"].value == 1.5)
-    assert wb.wait_idle(60)
-    assert wb.last_error is None
+    notes = page.locator(".mantine-Notification-root").all_inner_texts()
+    assert not any("uploaded successfully" in n for n in notes), notes
+    assert any("checking it" in n for n in notes), notes
+    assert wb.drawn_scenario == good
+    shot(page, "17_invalid_upload.png")
 
 
-def test_two_tabs_stay_consistent(browser_context: Any, page: Any, wb: Any) -> None:
+def test_snapshot_button_downloads_a_small_zip_with_every_figure(fresh: Any, wb: Any, tmp_path: Path) -> None:
+    from PIL import Image
+
+    from workbench.export import write_snapshot
+    from workbench.figures import FIGURE_TITLES
+    from workbench.scenario import Scenario
+
+    page = fresh
+    wait_until(lambda: wb._others_of is wb.batch, timeout=60)  # the comparison runs of the plots
+    with page.expect_download(timeout=180000) as info:
+        page.get_by_role("button", name="Snapshot").click()
+        notification_with(page, "Building the snapshot").first.wait_for(timeout=10000)
+    download = info.value
+    assert download.suggested_filename == "snapshot.zip"
+    notification_with(page, "snapshot.zip").first.wait_for(timeout=10000)  # green: it was sent complete
+    shot(page, "18_snapshot_done.png")
+    data = Path(download.path()).read_bytes()
+    (ARTIFACTS / "18_snapshot.zip").write_bytes(data)
+    assert len(data) <= 3_000_000, f"{len(data) / 1e6:.1f} MB"
+    assert wb.last_snapshot_error is None, wb.last_snapshot_error
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        names = zf.namelist()
+        root = names[0].split("/")[0]
+        files = {n[len(root) + 1:]: zf.read(n) for n in names}
+    # one shared copy of plotly.js, which every figure page loads
+    assert [n for n in files if n.endswith("plotly.min.js")] == ["plotly.min.js"]
+    for name in FIGURE_TITLES:
+        page_html = files[f"{name}.html"].decode("utf-8")
+        assert 'src="plotly.min.js"' in page_html and len(page_html) < 1_000_000, name
+        for ext in ("png", "svg"):
+            assert f"{name}.{ext}" in files, f"{name}.{ext}"
+    # what `workbench export` writes for the same mission and comparisons (its own 3-D view aside)
+    expected = write_snapshot(wb.batch, tmp_path / "export", view_png=b"", others=wb.last_snapshot_comparisons.others,
+                              comparisons=wb.last_snapshot_comparisons)
+    assert expected.complete
+    written = {p.relative_to(tmp_path / "export").as_posix() for p in (tmp_path / "export").rglob("*") if p.is_file()}
+    assert set(files) == written
+    for name, blob in files.items():
+        if name.endswith(".png"):
+            img = np.asarray(Image.open(io.BytesIO(blob)).convert("RGB"), dtype=np.int16)
+            assert img.shape[0] > 100 and img.shape[1] > 100, name
+            assert img.std() > 5 and len(np.unique(img.reshape(-1, 3), axis=0)) > 20, f"{name} looks blank"
+    view = np.asarray(Image.open(io.BytesIO(files["view.png"])))
+    assert view.shape[:2] == (720, 1280)
+    metrics = json.loads(files["metrics.json"])
+    assert set(metrics["comparison"]) == {"naive", "no-replan"}
+    assert json.loads(files["snapshot.json"])["notices"] == []
+    assert Scenario.from_toml(files["scenario.toml"].decode("utf-8")) == wb.batch.scenario
+    (ARTIFACTS / "18_snapshot_view.png").write_bytes(files["view.png"])
+
+
+def test_metrics_tab_and_paper_literal_path(fresh: Any, wb: Any) -> None:
+    page = fresh
+    page.get_by_role("tab", name="Metrics").click()
+    page.get_by_text("time to dock").first.wait_for(timeout=10000)
+    assert page.get_by_text("miss distance").count() >= 1
+    shot(page, "19_metrics_tab.png")
+    page.get_by_role("tab", name="Plots").click()
+    sig = canvas_sig(page)
+    box = page.locator(f'[id="{label_for(page, "Show paper-literal path")}"]')
+    box.click()
+    wait_until(lambda: wb.gui_paper.value)
+    assert wb.scene.handles["paper"].visible
+    wait_canvas_change(page, sig)
+    shot(page, "20_paper_literal.png")
+    box.click()
+    wait_until(lambda: not wb.gui_paper.value)
+
+
+def test_two_tabs_stay_consistent(browser_context: Any, fresh: Any, wb: Any) -> None:
+    page = fresh
     other = open_page(browser_context, wb)
     try:
         wb.wait_idle(60)
+        page.bring_to_front()
         sigs = (canvas_sig(page), canvas_sig(other))
-        value = f"{move_slider(page, 'w1', 0.3):g}"
+        value = f"{move_slider(page, FIVE[0], 0.3):g}"
         wait_until(lambda: wb.controls["w1"].value == pytest.approx(float(value)))
         assert wb.wait_idle(60)
-        other_thumb = slider_thumb(other, "w1")
+        other_thumb = slider_thumb(other, FIVE[0])
         other.wait_for_function(
             "([v]) => [...document.querySelectorAll('[role=slider]')].some(e => e.getAttribute('aria-valuenow') === v)",
             arg=[value], timeout=20000,
@@ -253,100 +631,7 @@ def test_two_tabs_stay_consistent(browser_context: Any, page: Any, wb: Any) -> N
         )
         page.wait_for_timeout(500)
         other.wait_for_timeout(500)
-        page.screenshot(path=str(ARTIFACTS / "07_tab_one.png"))
-        other.screenshot(path=str(ARTIFACTS / "07_tab_two.png"))
+        page.screenshot(path=str(ARTIFACTS / "21_tab_one.png"))
+        other.screenshot(path=str(ARTIFACTS / "21_tab_two.png"))
     finally:
         other.close()
-
-
-def test_play_pause_and_scrub(page: Any, wb: Any) -> None:
-    wb.gui_time.value = 0.0
-    page.get_by_role("button", name="Play").click()
-    page.get_by_role("button", name="Pause").wait_for(timeout=10000)
-    page.wait_for_timeout(1200)
-    t_mid = float(wb.gui_time.value)
-    assert t_mid > 0.3
-    page.screenshot(path=str(ARTIFACTS / "08_playing.png"))
-    page.get_by_role("button", name="Pause").click()
-    page.get_by_role("button", name="Play").wait_for(timeout=10000)
-    stopped = float(wb.gui_time.value)
-    page.wait_for_timeout(400)
-    assert float(wb.gui_time.value) == stopped
-    d = wb.scene.data
-    np.testing.assert_allclose(wb.scene.handles["follower"].position, d.follower_p[d.row(stopped)], atol=1e-5)
-
-
-def test_metrics_tab_plots_and_paper_literal_path(page: Any, wb: Any) -> None:
-    page.get_by_role("tab", name="Metrics").click()
-    page.get_by_text("time to dock").first.wait_for(timeout=10000)
-    assert page.get_by_text("miss distance").count() >= 1
-    page.screenshot(path=str(ARTIFACTS / "09_metrics_tab.png"))
-    page.get_by_role("tab", name="Plots").click()
-    page.get_by_text("Tilt and thrust vs limits").first.scroll_into_view_if_needed()
-    page.wait_for_timeout(500)
-    page.screenshot(path=str(ARTIFACTS / "10_plots_lower.png"))
-    sig = canvas_sig(page)
-    lab = page.locator("label").filter(has_text=re.compile(r"^Show paper-literal path$")).first
-    page.locator(f'[id="{lab.get_attribute("for")}"]').click()
-    wait_until(lambda: wb.gui_paper.value)
-    assert wb.scene.handles["paper"].visible
-    wait_canvas_change(page, sig)
-    page.mouse.move(700, 880)
-    page.wait_for_timeout(300)
-    page.screenshot(path=str(ARTIFACTS / "11_paper_literal.png"))
-    page.locator(f'[id="{lab.get_attribute("for")}"]').click()
-    wait_until(lambda: not wb.gui_paper.value)
-
-
-def test_snapshot_button_downloads_the_export_zip(page: Any, wb: Any, tmp_path: Path) -> None:
-    import io
-    import json
-    import zipfile
-
-    from PIL import Image
-
-    from workbench.export import write_snapshot
-
-    assert wb.wait_idle(60)
-    wait_until(lambda: wb._others_of is wb.batch, timeout=60)  # the comparison runs of the plots
-    page.mouse.move(700, 880)
-    with page.expect_download(timeout=120000) as info:
-        page.get_by_role("button", name="Snapshot").click()
-        notification_with(page, "Building the snapshot").first.wait_for(timeout=10000)
-        page.screenshot(path=str(ARTIFACTS / "12_snapshot_working.png"))
-    download = info.value
-    assert download.suggested_filename == "snapshot.zip"
-    notification_with(page, "snapshot.zip").first.wait_for(timeout=10000)  # green: it was sent complete
-    page.screenshot(path=str(ARTIFACTS / "12_snapshot_done.png"))
-    data = Path(download.path()).read_bytes()
-    (ARTIFACTS / "12_snapshot.zip").write_bytes(data)
-    assert wb.last_snapshot_error is None, wb.last_snapshot_error
-    with zipfile.ZipFile(io.BytesIO(data)) as zf:
-        names = zf.namelist()
-        root = names[0].split("/")[0]
-        files = {n[len(root) + 1:]: zf.read(n) for n in names}
-    # what `workbench export` writes for the same mission (its own 3-D view aside)
-    expected = write_snapshot(wb.batch, tmp_path / "export", view_png=b"", others=wb.others)
-    assert expected.complete
-    written = {p.relative_to(tmp_path / "export").as_posix() for p in (tmp_path / "export").rglob("*") if p.is_file()}
-    assert set(files) == written
-    from workbench.figures import FIGURE_TITLES
-
-    for name in FIGURE_TITLES:
-        for ext in ("html", "png", "svg"):
-            assert f"{name}.{ext}" in files, f"{name}.{ext}"
-    for name in ("view.png", "scenario.toml", "metrics.json", "mission.viser", "index.html", "snapshot.json"):
-        assert name in files, name
-    for name, blob in files.items():
-        if name.endswith(".png"):
-            img = np.asarray(Image.open(io.BytesIO(blob)).convert("RGB"), dtype=np.int16)
-            assert img.shape[0] > 100 and img.shape[1] > 100, name
-            assert img.std() > 5 and len(np.unique(img.reshape(-1, 3), axis=0)) > 20, f"{name} looks blank"
-    view = np.asarray(Image.open(io.BytesIO(files["view.png"])))
-    assert view.shape[:2] == (720, 1280)
-    metrics = json.loads(files["metrics.json"])
-    assert metrics and json.loads(files["snapshot.json"])["notices"] == []
-    from workbench.scenario import Scenario
-
-    assert Scenario.from_toml(files["scenario.toml"].decode("utf-8")) == wb.batch.scenario
-    (ARTIFACTS / "12_snapshot_view.png").write_bytes(files["view.png"])

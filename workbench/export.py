@@ -137,6 +137,35 @@ def write_images(jobs: Sequence[tuple["go.Figure", Path, dict[str, Any]]], *,
     return None
 
 
+def compact_png(data: bytes) -> bytes:
+    """A PNG re-encoded with a 256-colour palette (a plot or a rendered view has few colours).
+
+    Transparency is flattened onto white, as the page shows it.  Figures and views come
+    out 4-10x smaller, which keeps a snapshot zip within a few MB.  Returns the input
+    unchanged when PIL is missing or the data is not an image.
+    """
+    try:
+        from PIL import Image
+    except ImportError:  # pragma: no cover - PIL ships with kaleido's stack
+        return data
+    try:
+        im = Image.open(io.BytesIO(data))
+        im.load()
+    except Exception:  # noqa: BLE001 - not an image: keep it as it is
+        return data
+    if im.mode in ("RGBA", "LA", "P"):
+        im = im.convert("RGBA")
+        flat = Image.new("RGB", im.size, (255, 255, 255))
+        flat.paste(im, mask=im.getchannel("A"))
+        im = flat
+    else:
+        im = im.convert("RGB")
+    q = im.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    out = io.BytesIO()
+    q.save(out, format="PNG", optimize=True)
+    return out.getvalue() if out.tell() < len(data) else data
+
+
 # --- the viewer -----------------------------------------------------------------------
 
 
@@ -308,13 +337,13 @@ def write_snapshot(
         (out / RECORDING).write_bytes(record_mission(batch, run=run))
         result.files.append(RECORDING)
     if view_png is not None:
-        (out / VIEW_PNG).write_bytes(view_png)
+        (out / VIEW_PNG).write_bytes(compact_png(view_png) if view_png else view_png)
         result.files.append(VIEW_PNG)
 
     if images:
         jobs: list[tuple[go.Figure, Path, dict[str, Any]]] = []
         for name, fig in figs.items():
-            jobs.append((fig, out / f"{name}.png", {"format": "png", "scale": 1.5}))
+            jobs.append((fig, out / f"{name}.png", {"format": "png", "scale": 1.25}))
             jobs.append((fig, out / f"{name}.svg", {"format": "svg"}))
         if view_png is None:
             jobs.append((figs["scene3d"], out / VIEW_PNG, {"format": "png", "width": 1280, "height": 800}))
@@ -325,6 +354,9 @@ def write_snapshot(
                     p.unlink()
         else:
             result.files += [p.name for _, p, _ in jobs]
+            for _, p, opts in jobs:
+                if opts.get("format") == "png":
+                    p.write_bytes(compact_png(p.read_bytes()))
 
     if viewer:
         result.viewer_error = copy_viser_client(out)

@@ -109,13 +109,13 @@ def legend_html(*, replan_time: float | None, n_l: int | None, n_particles: int,
             f'<div style="color:#555;margin-top:2px">grid: {GRID_NOTE}</div></div>')
 
 
-GRID_NOTE = "1 m cells, 1 m below the flight's lowest point; thin grey lines drop the vehicles onto it"
+GRID_NOTE = "2 m cells, 1 m below the flight's lowest point; thin grey lines drop the vehicles onto it"
 
 
-def status_html(lines: list[tuple[str, str]], *, min_lines: int = 3) -> str:
-    """A fixed-height block of status lines (``(colour, markdown-free text)``): no layout jumps.
+def status_html(lines: list[tuple[str, str]], *, min_lines: int = 4) -> str:
+    """A fixed-height block of status lines (``(kind, HTML text)``): no layout jumps.
 
-    The block always reserves ``min_lines`` lines (more when there are more lines).
+    The block is ``min_lines`` lines high whatever it holds; longer text scrolls inside it.
     """
     colours = {"ok": "#1b5e20", "warn": "#8a5a00", "error": "#b71c1c", "info": "#333", "muted": "#777"}
     parts = []
@@ -123,9 +123,10 @@ def status_html(lines: list[tuple[str, str]], *, min_lines: int = 3) -> str:
         weight = "600" if kind in ("ok", "error") else "400"
         parts.append(f'<div data-kind="{kind}" style="color:{colours.get(kind, "#333")};font-weight:{weight}">'
                      f"{text}</div>")
-    height = max(min_lines, len(lines)) * 1.45
-    return (f'<div data-role="status" style="min-height:{height:.2f}em;font-size:12.5px;line-height:1.45em;'
-            f'padding:2px 10px 4px 10px">{"".join(parts)}</div>')
+    # a fixed height (the lines scroll inside it): the controls below never move
+    height = min_lines * 1.4
+    return (f'<div data-role="status" style="height:{height:.2f}em;overflow-y:auto;font-size:12px;'
+            f'line-height:1.4em;padding:2px 10px 4px 10px">{"".join(parts)}</div>')
 
 
 def fmt(value: float | None, spec: str = ".2f", unit: str = "") -> str:

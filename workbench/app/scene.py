@@ -416,8 +416,8 @@ class SceneView:
         # no shadows: with software WebGL (headless Chromium) they cost ~25 ms a frame
         sc.configure_default_lights(True, cast_shadow=False)
         h = self.handles
-        h["grid"] = sc.add_grid("/ground", width=400.0, height=400.0, plane="xy", cell_size=1.0, section_size=10.0,
-                                infinite_grid=True, fade_distance=160.0, cell_color=(222, 222, 222),
+        h["grid"] = sc.add_grid("/ground", width=400.0, height=400.0, plane="xy", cell_size=2.0, section_size=10.0,
+                                infinite_grid=True, fade_distance=120.0, cell_color=(222, 222, 222),
                                 section_color=(170, 170, 170), shadow_opacity=0.0)
         e = _empty_segments()
         line = sc.add_line_segments

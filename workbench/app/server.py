@@ -385,13 +385,14 @@ class Workbench:
         if changed:
             marker = base + MODIFIED
             names = [*names, marker]
-            text = (f'<div style="min-height:3.9em;font-size:12px;padding:0 10px"><b>{html.escape(base)}</b> '
+            text = (f'<div style="height:3.9em;overflow-y:auto;font-size:12px;padding:0 10px">'
+                    f'<b>{html.escape(base)}</b> '
                     f'<span style="color:#8a5a00">(modified: {html.escape(describe_fields(changed))})</span>'
                     "<br>Reset to preset restores it; choosing the preset again reloads it.</div>")
         else:
             marker = base
             desc = html.escape(self._base.description or "")
-            text = f'<div style="min-height:3.9em;font-size:12px;padding:0 10px;color:#333">{desc}</div>'
+            text = f'<div style="height:3.9em;overflow-y:auto;font-size:12px;padding:0 10px;color:#333">{desc}</div>'
         self._suppress += 1
         try:
             if list(self._preset.options) != names:

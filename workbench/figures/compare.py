@@ -197,7 +197,8 @@ def figure_snap_paired(paired: dict[str, "MissionBatch"], *, level: float = 0.95
                                text=[f"seed {s}" for s in seeds],
                                hovertemplate="%{text}: %{y:.3g} m/s⁴<extra></extra>"))
         if math.isfinite(pd.lo):
-            label = (f"mean {pd.mean:.3g} m/s⁴, {100 * level:.0f} % interval [{pd.lo:.3g}, {pd.hi:.3g}]")
+            label = (f"{titles[k].split(' ')[0]}: mean {pd.mean:.3g} m/s⁴, {100 * level:.0f} % interval "
+                     f"[{pd.lo:.3g}, {pd.hi:.3g}]")
             data.append({
                 "type": "scatter", "mode": "markers", "x": [0.45], "y": [pd.mean], "name": label,
                 "marker": {"color": st.FOLLOWER, "size": 11, "symbol": "diamond"},
