@@ -177,10 +177,23 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _first_load_s(ctx, url: str, label: str) -> float:
+    """Seconds from navigating a fresh tab to ``url`` until the slider ``label`` is visible."""
+    page = ctx.new_page()
+    try:
+        t = time.perf_counter()
+        page.goto(url)
+        slider_thumb(page, label).wait_for(state="visible", timeout=60000)
+        return time.perf_counter() - t
+    finally:
+        page.close()
+
+
 def bench_ui(quick: bool) -> dict:
-    """UI latency: control change → new scene flushed (server side, no browser), and
-    slider key press → change visible in headless Chromium, the workbench against a
-    trivial viser page moving one box, both measured in this run."""
+    """UI latency: control change → new scene flushed (server side, no browser); first
+    page load → the first control visible; and slider click → change visible in headless
+    Chromium, the workbench against a trivial viser page moving one box, all measured in
+    this run."""
     import contextlib
     import io
     import os
@@ -193,7 +206,7 @@ def bench_ui(quick: bool) -> dict:
     wb = Workbench(port=_free_port())
     try:
         wb.wait_idle(120)
-        labels = ("w1", "w2", "R_s", "Noise", "Leader speed")
+        labels = ("w1", "w2", "R_s", "Noise σ", "Leader speed")
         n = 10 if quick else 40
         before = len(wb.stats.flush_ms)
         for i in range(n):
@@ -209,7 +222,7 @@ def bench_ui(quick: bool) -> dict:
         out["ui_flush_mission_ms"] = statistics.median(missions) if missions else None
 
         if not os.access(CHROMIUM, os.X_OK):
-            out["ui_visible_extra_ms"] = None
+            out["ui_visible_extra_ms"] = out["ui_first_load_s"] = None
             out["ui_visible_note"] = f"skipped: no Chromium at {CHROMIUM}"
             return out
         from playwright.sync_api import sync_playwright
@@ -221,9 +234,18 @@ def bench_ui(quick: bool) -> dict:
                     profile, executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True,
                     viewport={"width": 1280, "height": 800},
                 )
+                first = wb.controls["w1"].label  # the label as the page shows it, with its unit
+                wb.wait_idle(60)  # the comparison runs behind the plots are done: a quiet server
+                sites = (("trivial", f"http://127.0.0.1:{trivial.get_port()}", "x"), ("workbench", wb.url, first))
+                loads: dict[str, list[float]] = {"trivial": [], "workbench": []}
+                for _ in range(3 if quick else 8):  # interleaved, so load drifts hit both
+                    for name, url, label in sites:
+                        loads[name].append(_first_load_s(ctx, url, label))
+                        time.sleep(1.0)  # the closed tab's last frames
+                out["ui_first_load_s"] = statistics.median(loads["workbench"])
+                out["ui_first_load_trivial_s"] = statistics.median(loads["trivial"])
                 pages = {}
-                for name, url, label in (("trivial", f"http://127.0.0.1:{trivial.get_port()}", "x"),
-                                         ("workbench", wb.url, "w1")):
+                for name, url, label in sites:
                     page = ctx.new_page()
                     page.goto(url)
                     thumb = slider_thumb(page, label)
@@ -321,6 +343,7 @@ TARGETS = {
     "missions_per_s": ("≥ 500 missions/s (2 cores)", lambda v: v >= 500.0),
     "ui_flush_ms": ("≤ 30 ms median", lambda v: v is not None and v <= 30.0),
     "ui_visible_extra_ms": ("≤ 100 ms median over a trivial viser page", lambda v: v is not None and v <= 100.0),
+    "ui_first_load_s": ("≤ 2 s median, page load to the first control visible", lambda v: v is not None and v <= 2.0),
     "sweep_efficiency": ("≥ 0.8 of the in-process batched rate", lambda v: v >= 0.8),
 }
 

@@ -129,7 +129,8 @@ def _approach() -> tuple[Validator, str]:
 
 def _spec(default: Any, validator: tuple[Validator, str], doc: str, *, unit: str | None = None) -> Any:
     """A scenario field; ``unit`` defaults to the doc's trailing ", unit" (e.g. "safety radius R_s, m")."""
-    meta = {"check": validator[0], "allowed": validator[1], "doc": doc, "unit": unit if unit is not None else _unit_of(doc)}
+    meta = {"check": validator[0], "allowed": validator[1], "doc": doc,
+            "unit": unit if unit is not None else _unit_of(doc)}
     return field(default=default, metadata=meta)
 
 

@@ -67,7 +67,7 @@ class View:
 
 
 def viewing_direction(travel: np.ndarray, side_of: np.ndarray, center: np.ndarray, *,
-                      down_deg: float = 32.0) -> np.ndarray:
+                      down_deg: float = 42.0) -> np.ndarray:
     """A direction to look along (unit, camera → scene) for a mission.
 
     From the side of the line of travel where ``side_of`` lies (the follower's start),

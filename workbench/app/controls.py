@@ -410,19 +410,19 @@ class ControlPanel:
             self.memory.remember(scenario.leader.velocity)
             self._suppress += 1
             try:
-                for c in self.controls:
-                    self._display(c, control_value(scenario, c, memory=self.memory))
+                for c in self.controls:  # a new scenario: thumbs back to their own ranges (or its values)
+                    self._display(c, control_value(scenario, c, memory=self.memory), reset_range=True)
             finally:
                 self._suppress -= 1
 
-    def _display(self, c: Control, value: Any) -> None:
-        """Set one input to ``value``, widening its thumb range when needed."""
+    def _display(self, c: Control, value: Any, *, reset_range: bool = False) -> None:
+        """Set one input to ``value``, widening its thumb range when needed (or resetting it)."""
         h = self.handles[c.display_label]
         if c.kind in ("slider", "int-slider"):
             lo, hi = self._thumb_range(c, float(value))
-            if value < h.min:
+            if value < h.min or (reset_range and h.min != lo):
                 h.min = type(h.min)(lo)
-            if value > h.max:
+            if value > h.max or (reset_range and h.max != hi):
                 h.max = type(h.max)(hi)
         if c.kind in ("slider", "vector") or (c.kind == "number" and c.info.kind == "number"):
             self._set_precision(h, c, value)

@@ -41,7 +41,8 @@ def broken_limits(plan: "InterceptionPlan", i: int, limits: "FollowerLimits") ->
     for bit, what, peak, limit, unit, scale in _limit_checks():
         known |= bit
         if bits & bit:
-            out.append(f"{what} {getattr(plan, peak)[i] * scale:.3g} {unit} > {getattr(limits, limit) * scale:.3g} {unit}")
+            value, top = getattr(plan, peak)[i] * scale, getattr(limits, limit) * scale
+            out.append(f"{what} {value:.3g} {unit} > {top:.3g} {unit}")
     for bit, name in INFEASIBILITY_NAMES.items():
         if bits & bit and not known & bit:
             out.append(name)
@@ -79,7 +80,8 @@ def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0)
     rows: list[tuple[str, str]] = [
         ("re-plan", f"#{k} at t = {rec.t:.2f} s, {_MODES.get(int(rec.mode[run]), '?')}"),
         ("candidate", f"slot {slot}: {head}"),
-        ("hypothesis", f"({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) m, v = ({vel[0]:.2f}, {vel[1]:.2f}, {vel[2]:.2f}) m/s"),
+        ("hypothesis", f"({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) m, "
+                       f"v = ({vel[0]:.2f}, {vel[1]:.2f}, {vel[2]:.2f}) m/s"),
         ("weight", f"{w[slot]:.4g}" + (f" (rank {rank} of {int(mask.sum())})" if rank else "")),
     ]
     if plan is not None:
@@ -108,6 +110,19 @@ def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0)
         ]
     lines = ["| | |", "|:--|:--|"] + [f"| {a} | {b} |" for a, b in rows]
     return "\n".join(lines)
+
+
+def candidate_summary(batch: "MissionBatch", k: int, slot: int, *, run: int = 0) -> str:
+    """One line: selected or not, t_i, t_f, snap, COST, feasibility (see `candidate_details`)."""
+    rec = batch.records[k]
+    plan = rec.candidate_plan(run)
+    flown = "selected (flown)" if slot == int(rec.selected[run]) else "not selected"
+    if plan is None:
+        return f"{flown}; COST {fmt(float(rec.cost[run, slot]), '.4g')}"
+    broken = broken_limits(plan, slot, _limits(batch))
+    return (f"{flown}; t_i {plan.t_i[slot]:.2f} s, t_f {plan.t_f[slot]:.2f} s, ‖snap‖₂ {plan.snap_l2[slot]:.3g}, "
+            f"COST {fmt(float(rec.cost[run, slot]), '.4g')}, weight {rec.weights[run, slot]:.3g}; "
+            + ("feasible" if not broken else "breaks " + "; ".join(broken)) + ". Details: Inspect.")
 
 
 def replan_table(batch: "MissionBatch", *, run: int = 0, current: int | None = None) -> str:

@@ -66,7 +66,8 @@ def colour_bar_html() -> str:
     return (
         '<div style="margin-top:6px">'
         '<div style="color:#333">colour: hypothesis weight ÷ mean weight of its set (log scale)</div>'
-        f'<div data-role="colour-bar" style="height:9px;border-radius:2px;background:linear-gradient(90deg, {stops})"></div>'
+        '<div data-role="colour-bar" style="height:9px;border-radius:2px;'
+        f'background:linear-gradient(90deg, {stops})"></div>'
         '<div style="display:flex;justify-content:space-between;font-size:10.5px;color:#444">'
         f"<span>≤ {lo:g}×</span><span>1× (uniform)</span><span>≥ {hi:g}×</span></div></div>"
     )

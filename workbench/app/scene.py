@@ -42,6 +42,8 @@ PLAN_SAMPLES = 40
 TRACK_POINTS = 90
 """Samples drawn per candidate path, per flown plan and per track: wide (screen-space)
 lines are the costliest thing to draw with software WebGL, so they are kept few."""
+MISSION_ROOT = "/mission"
+"""The frame every mission node hangs under."""
 FLOOR_BELOW_M = 1.0
 """The grid sits this far below the lowest point of the flight (a depth cue at flight height)."""
 FUTURE_RGB = {"leader": (150, 185, 235), "follower": (245, 190, 140)}
@@ -370,8 +372,7 @@ def add_multirotor(
         ang = math.pi / 4 + k * math.pi / 2
         pos = (arm * math.cos(ang), arm * math.sin(ang), 0.05 * span)
         server.scene.add_cylinder(f"{name}/rotor{k}", radius=0.2 * span, height=0.02 * span,
-                                  color=(40, 40, 40) if k in (0, 3) else color, opacity=0.75,
-                                  wxyz=rot_x, position=pos)
+                                  color=(40, 40, 40) if k in (0, 3) else color, wxyz=rot_x, position=pos)
         server.scene.add_cylinder(f"{name}/motor{k}", radius=0.045 * span, height=0.08 * span,
                                   color=(30, 30, 30), wxyz=rot_x, position=(pos[0], pos[1], 0.02 * span))
     return frame
@@ -419,36 +420,47 @@ class SceneView:
         h["grid"] = sc.add_grid("/ground", width=400.0, height=400.0, plane="xy", cell_size=2.0, section_size=10.0,
                                 infinite_grid=True, fade_distance=120.0, cell_color=(222, 222, 222),
                                 section_color=(170, 170, 170), shadow_opacity=0.0)
+        # every mission node hangs under one frame, hidden in what a new tab replays on
+        # connecting: the tab shows its controls first and is then told to show it (its
+        # shaders compile after the first paint; see `workbench.app.webclient`)
+        h["root"] = sc.add_frame(MISSION_ROOT, show_axes=False, visible=False)
         e = _empty_segments()
         line = sc.add_line_segments
-        h["ghost"] = line("/tracks/ghost", e, GHOST_RGB, thickness=1.5, thickness_units="screen", visible=False)
-        h["leader_track"] = line("/tracks/leader", e, FUTURE_RGB["leader"], thickness=1.5, thickness_units="screen")
-        h["follower_track"] = line("/tracks/follower", e, FUTURE_RGB["follower"], thickness=1.5,
+        h["ghost"] = line("/mission/tracks/ghost", e, GHOST_RGB, thickness=1.5, thickness_units="screen",
+                          visible=False)
+        h["leader_track"] = line("/mission/tracks/leader", e, FUTURE_RGB["leader"], thickness=1.5,
+                                 thickness_units="screen")
+        h["follower_track"] = line("/mission/tracks/follower", e, FUTURE_RGB["follower"], thickness=1.5,
                                    thickness_units="screen")
-        h["leader_past"] = line("/tracks/leader_past", e, LEADER_RGB, thickness=3.0, thickness_units="screen")
-        h["follower_past"] = line("/tracks/follower_past", e, FOLLOWER_RGB, thickness=3.5, thickness_units="screen")
-        h["drop_lines"] = line("/tracks/drop_lines", e, (140, 140, 150), thickness=1.0, thickness_units="screen")
-        h["candidates"] = line("/plan/candidates", e, CANDIDATE_RGB, thickness=1.0, thickness_units="screen",
+        h["leader_past"] = line("/mission/tracks/leader_past", e, LEADER_RGB, thickness=3.0,
+                                thickness_units="screen")
+        h["follower_past"] = line("/mission/tracks/follower_past", e, FOLLOWER_RGB, thickness=3.5,
+                                  thickness_units="screen")
+        h["drop_lines"] = line("/mission/tracks/drop_lines", e, (140, 140, 150), thickness=1.0,
+                               thickness_units="screen")
+        h["candidates"] = line("/mission/plan/candidates", e, CANDIDATE_RGB, thickness=1.0, thickness_units="screen",
                                visible=False)
         # the plan in force reads above the candidate fan: wide and saturated against thin and pale
-        h["plan"] = line("/plan/selected", e, PLAN_RGB, thickness=6.0, thickness_units="screen", visible=False)
-        h["paper"] = line("/plan/paper_literal", e, PAPER_RGB, thickness=2.5, thickness_units="screen", visible=False)
-        h["switch"] = sc.add_icosphere("/plan/switch", radius=0.22, color=SWITCH_RGB, visible=False)
-        h["intercept_selected"] = sc.add_icosphere("/plan/intercept_selected", radius=0.2, color=PLAN_RGB,
+        h["plan"] = line("/mission/plan/selected", e, PLAN_RGB, thickness=6.0, thickness_units="screen", visible=False)
+        h["paper"] = line("/mission/plan/paper_literal", e, PAPER_RGB, thickness=2.5, thickness_units="screen",
+                          visible=False)
+        h["switch"] = sc.add_icosphere("/mission/plan/switch", radius=0.22, color=SWITCH_RGB, visible=False)
+        h["intercept_selected"] = sc.add_icosphere("/mission/plan/intercept_selected", radius=0.2, color=PLAN_RGB,
                                                    visible=False)
-        h["picked"] = sc.add_icosphere("/plan/picked", radius=0.3, color=(255, 60, 60), opacity=0.45, visible=False)
+        h["picked"] = sc.add_icosphere("/mission/plan/picked", radius=0.3, color=(255, 60, 60), opacity=0.45,
+                                       visible=False)
         z = np.zeros((1, 3), np.float32)
-        h["particles"] = sc.add_point_cloud("/particles", z, np.zeros((1, 3), np.uint8), point_size=0.07,
+        h["particles"] = sc.add_point_cloud("/mission/particles", z, np.zeros((1, 3), np.uint8), point_size=0.07,
                                             point_shape="circle", precision="float32", visible=False)
         h["hypotheses"] = None  # batched meshes, made per re-plan (their count changes)
         h["intercepts"] = None
-        h["replans"] = sc.add_point_cloud("/tracks/replans", z, REPLAN_RGB, point_size=0.2, point_shape="circle",
-                                          precision="float32", visible=False)
-        h["safety"] = sc.add_frame("/safety", show_axes=False, visible=False)
-        h["safety_fill"] = sc.add_icosphere("/safety/fill", radius=1.5, color=SAFETY_RGB, opacity=0.2,
+        h["replans"] = sc.add_point_cloud("/mission/tracks/replans", z, REPLAN_RGB, point_size=0.2,
+                                          point_shape="circle", precision="float32", visible=False)
+        h["safety"] = sc.add_frame("/mission/safety", show_axes=False, visible=False)
+        h["safety_fill"] = sc.add_icosphere("/mission/safety/fill", radius=1.5, color=SAFETY_RGB, opacity=0.2,
                                             subdivisions=2, cast_shadow=False, receive_shadow=False)
-        h["leader"] = add_multirotor(self.server, "/leader", color=LEADER_RGB, span=1.3)
-        h["follower"] = add_multirotor(self.server, "/follower", color=FOLLOWER_RGB, span=0.95)
+        h["leader"] = add_multirotor(self.server, "/mission/leader", color=LEADER_RGB, span=1.3)
+        h["follower"] = add_multirotor(self.server, "/mission/follower", color=FOLLOWER_RGB, span=0.95)
         h["leader"].visible = False
         h["follower"].visible = False
 
@@ -465,6 +477,11 @@ class SceneView:
         self.picked = None
         h["picked"].visible = False
         h["grid"].position = (0.0, 0.0, data.floor_z)
+        pts = data.key_points()
+        extent = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+        fade = float(max(120.0, 4.0 * extent))  # the grid reaches past the far end of a long mission
+        if h["grid"].fade_distance != fade:
+            h["grid"].fade_distance = fade
         if self._ghost is not None:
             h["ghost"].points = self._ghost
         if data.replan_points.shape[0]:
@@ -531,7 +548,7 @@ class SceneView:
         handle = self.server.scene.add_batched_meshes_simple(
             name, mesh[0], mesh[1], batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)).astype(np.float32),
             batched_positions=pos.astype(np.float32), batched_colors=colors, lod="off", cast_shadow=False,
-            receive_shadow=False, flat_shading=True)
+            receive_shadow=False)
 
         def clicked(event: Any, what: str = key) -> None:
             idx = event.instance_index
@@ -575,9 +592,10 @@ class SceneView:
                 cand = d.candidates(k)
                 if cand is not None:
                     h["candidates"].points = cand
-                self._batched("hypotheses", "/hypotheses", HYP_MESH, d.hypotheses_at(k, t), d.hypothesis_colors(k), k)
+                self._batched("hypotheses", "/mission/hypotheses", HYP_MESH, d.hypotheses_at(k, t),
+                              d.hypothesis_colors(k), k)
                 colors = np.tile(np.array(INTERCEPT_RGB, np.uint8), (rv.intercepts.shape[0], 1))
-                self._batched("intercepts", "/plan/intercepts", INTERCEPT_MESH, rv.intercepts, colors, k)
+                self._batched("intercepts", "/mission/plan/intercepts", INTERCEPT_MESH, rv.intercepts, colors, k)
                 if rv.selected >= 0:
                     h["intercept_selected"].position = rv.intercepts[rv.selected]
             else:

@@ -42,12 +42,18 @@ from workbench.app.controls import (
     describe_fields,
     modified_fields,
 )
-from workbench.app.inspection import candidate_details, mission_warnings, replan_table, status_line
+from workbench.app.inspection import (
+    candidate_details,
+    candidate_summary,
+    mission_warnings,
+    replan_table,
+    status_line,
+)
 from workbench.app.legend import legend_html, status_html
 from workbench.app.panel_plots import metrics_markdown
-from workbench.app.scene import LAYERS, SceneView, build_scene_data
+from workbench.app.scene import LAYERS, MISSION_ROOT, SceneView, build_scene_data
 from workbench.app.timeline import SPEEDS, Timeline
-from workbench.app.webclient import defer_plotly, install_client_script, send_plotly
+from workbench.app.webclient import defer_plotly, finish_tab, install_client_script
 from workbench.errors import WorkbenchError
 from workbench.figures import PANEL_TABS, PANEL_TITLES, Comparisons, comparison_runs, panel_figures
 from workbench.scenario import PRESET_DIR, Scenario, ScenarioError
@@ -65,6 +71,8 @@ RECORD_PARTICLES = 400
 PLOT_DELAY_S = 0.5
 """Plots are recomputed once the controls have been still this long, s."""
 CAMERA_MODES = ("Whole mission", "Follow leader", "Follow follower")
+AUTO_FRAME_S = 20.0
+"""A new tab's view is re-framed as its canvas takes its size for this long after connecting, s."""
 
 __all__ = ["CONTROLS", "CONTROL_BY_LABEL", "DEFAULTS_LABEL", "LatestWorker", "Workbench", "control_value",
            "iter_labels", "SPEEDS"]
@@ -214,6 +222,7 @@ class Workbench:
         self._drawn_cond = threading.Condition()
         self._closing = threading.Event()
         self.camera_mode: dict[int, str] = {}  # per tab: "free", "leader" or "follower"
+        self._auto_frame: dict[int, tuple[cam.View | None, float]] = {}  # per new tab: view set, until
         self._notified_warnings: tuple[str, ...] = ()
         self.picked: tuple[int, int] | None = None  # (re-plan, slot) shown in Inspect
 
@@ -236,7 +245,7 @@ class Workbench:
         self._set_initial_camera(base)
         self._worker: LatestWorker[_Request] = LatestWorker(self._run_request)
         self.server.on_client_connect(self._on_connect)
-        self.server.on_client_disconnect(lambda client: self.camera_mode.pop(client.client_id, None))
+        self.server.on_client_disconnect(self._on_disconnect)
         self._submit(base, "start", move_camera=True)
 
     # --- lifecycle -----------------------------------------------------------------------
@@ -501,12 +510,49 @@ class Workbench:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         try:
-            send_plotly(client)
+            finish_tab(client, reveal=MISSION_ROOT)
+            self._auto_frame[client.client_id] = (None, time.monotonic() + AUTO_FRAME_S)
+            client.camera.on_update(lambda camera, c=client: self._on_camera_report(c))
             if self.last_error:
                 client.add_notification(title="Last change not applied", body=self.last_error, color="yellow",
                                         auto_close_seconds=8.0)
         except Exception as exc:
             log.warning("workbench: client connect: %s", exc)
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self.camera_mode.pop(client.client_id, None)
+        self._auto_frame.pop(client.client_id, None)
+
+    def _on_camera_report(self, client: viser.ClientHandle) -> None:
+        """Frame a new tab's view for its real lens and aspect while its layout settles.
+
+        A tab reports its camera before its panels are laid out (its aspect is still the
+        window's) and again as the canvas takes its size: re-frame on each aspect change
+        until the user moves the camera, or `AUTO_FRAME_S` after connecting.
+        """
+        entry = self._auto_frame.get(client.client_id)
+        if entry is None:
+            return
+        applied, deadline = entry
+        now = self._client_view(client)
+        if (now is None or self.scene.data is None or time.monotonic() > deadline
+                or self.camera_mode.get(client.client_id, "free") != "free"):
+            if now is not None and time.monotonic() > deadline:
+                self._auto_frame.pop(client.client_id, None)
+            return
+        initial = cam.View(position=np.asarray(self.server.initial_camera.position, float),
+                           look_at=np.asarray(self.server.initial_camera.look_at, float))
+
+        def same(a: cam.View, b: cam.View) -> bool:
+            return bool(np.allclose(a.position, b.position, atol=1e-3) and np.allclose(a.look_at, b.look_at, atol=1e-3))
+
+        if applied is not None and not (same(now, applied) or same(now, initial)):
+            self._auto_frame.pop(client.client_id, None)  # the user took the camera
+            return
+        if applied is None or abs(now.aspect - applied.aspect) > 1e-3 or abs(now.fov - applied.fov) > 1e-6:
+            view = self.framed_view(client)
+            self._auto_frame[client.client_id] = (view, deadline)
+            self._apply_view(client, view)
 
     def _on_control(self, scenario: Scenario, label: str) -> None:
         with self._state_lock:
@@ -683,11 +729,15 @@ class Workbench:
         d = self.scene.data
         if d is None or not 0 <= k < len(d.replans) or not 0 <= m < d.replans[k].slots.shape[0]:
             return
+        slot = int(d.replans[k].slots[m])
         with self._draw_lock:
             with self.server.atomic():
                 self.scene.mark_pick(k, m)
-                self._inspect(d, k, int(d.replans[k].slots[m]), picked=True, what=what)
+                self._inspect(d, k, slot, picked=True, what=what)
             self.server.flush()
+        if client is not None:  # the numbers at a glance where the click was; all of them in Inspect
+            self._notify_one(client, f"Candidate {slot} of re-plan #{k}", candidate_summary(d.batch, k, slot),
+                             color="blue", auto_close=8.0)
 
     def inspect(self, k: int, m: int) -> str:
         """Show candidate ``m`` (position among re-plan ``k``'s candidates) in Inspect, as a click would."""
@@ -749,6 +799,7 @@ class Workbench:
         clients = [client] if client is not None else list(self.server.get_clients().values())
         for c in clients:
             self.camera_mode[c.client_id] = "free"
+            self._auto_frame.pop(c.client_id, None)
             self._apply_view(c, self.framed_view(c))
         view = self.framed_view(None)
         self.server.initial_camera.position = tuple(float(x) for x in view.position)
@@ -756,6 +807,7 @@ class Workbench:
 
     def set_camera_mode(self, client: viser.ClientHandle, mode: str) -> None:
         """``Whole mission`` (fit once, keep the direction), ``Follow leader`` or ``Follow follower``."""
+        self._auto_frame.pop(client.client_id, None)
         if mode == CAMERA_MODES[0]:
             self.camera_mode[client.client_id] = "free"
             self._apply_view(client, self.framed_view(client, keep_direction=True))
@@ -793,7 +845,8 @@ class Workbench:
                 continue
             view = self._client_view(c)
             if view is None or not bool(np.all(view.sees(must_see, margin=0.97))):
-                self._apply_view(c, self.framed_view(c, keep_direction=view is not None))
+                # the default direction: the user's may be a close-up from any side, useless for the whole
+                self._apply_view(c, self.framed_view(c))
 
     def _set_initial_camera(self, scenario: Scenario) -> None:
         pts = np.array([scenario.leader.start, scenario.follower.start,

@@ -1,11 +1,13 @@
-"""What the workbench adds to viser's browser client, and when plotly.js is sent.
+"""What the workbench adds to viser's browser client, and what a new tab gets late.
 
 `install_client_script` sends ``client.js`` (see its header) into viser's message
-buffer, so every tab runs it once on connecting.  `defer_plotly` stops viser from
-putting plotly.js (3.6 MB) into that buffer; `send_plotly` sends it to one tab once the
-tab has shown its controls (it reports its camera after its first frame), so the
-library no longer holds the first paint back.  Figures that arrive before it are
-queued by ``client.js`` and drawn when it lands.
+buffer, so every tab runs it once on connecting.  Two heavy things would hold a new
+tab's first paint back: plotly.js (several MB to parse) and the first frame of the
+mission (software WebGL compiles every shader of it).  So `defer_plotly` keeps plotly.js
+out of that buffer, the scene keeps the mission under a frame that is hidden there, and
+`finish_tab` sends one tab the library and shows it the mission once the tab has shown
+its controls (it reports its camera after its first frame).  Figures that arrive
+before the library are queued by ``client.js`` and drawn when it lands.
 """
 
 from __future__ import annotations
@@ -44,18 +46,19 @@ def install_client_script(server: Any) -> None:
 
 
 def defer_plotly(server: Any) -> None:
-    """Keep plotly.js out of the buffer every tab replays on connecting (see `send_plotly`).
+    """Keep plotly.js out of the buffer every tab replays on connecting (see `finish_tab`).
 
     Call before the first ``add_plotly`` on the server's GUI.
     """
     server.gui._setup_plotly_js = True  # viser sends the library once per GUI API; this one never
 
 
-def send_plotly(client: Any, *, fallback_s: float = PLOTLY_FALLBACK_S) -> threading.Event:
-    """Send plotly.js to one tab once it has drawn its first frame (or after ``fallback_s``).
+def finish_tab(client: Any, *, reveal: str | None = None, fallback_s: float = PLOTLY_FALLBACK_S) -> threading.Event:
+    """Send one tab plotly.js and show it the scene under ``reveal``, once it has drawn its
+    first frame (or after ``fallback_s``).
 
     Returns:
-        An event set once the library was queued for that tab.
+        An event set once both were queued for that tab.
     """
     done = threading.Event()
     lock = threading.Lock()
@@ -66,13 +69,18 @@ def send_plotly(client: Any, *, fallback_s: float = PLOTLY_FALLBACK_S) -> thread
                 return
             done.set()
         try:
+            if reveal is not None:
+                from viser import _messages
+
+                # to this tab only: the server's own copy of the node stays hidden for new tabs
+                client.gui._websock_interface.queue_message(_messages.SetSceneNodeVisibilityMessage(reveal, True))
             import plotly.graph_objects as go
 
             # a per-tab (hidden) plot makes viser send the library over that tab's connection
             client.gui.add_plotly(go.Figure(), visible=False)
             client.flush()
         except Exception as exc:  # the tab closed meanwhile
-            log.debug("workbench: plotly.js not sent: %s", exc)
+            log.debug("workbench: tab not finished: %s", exc)
 
     try:
         client.camera.on_update(send)

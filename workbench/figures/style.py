@@ -279,8 +279,10 @@ def compact(layout: dict[str, Any], *, title: str | None = None) -> dict[str, An
     out["margin"] = {"l": 50, "r": 12, "t": 56, "b": 38}
     out["title"] = {**out["title"], "font": {"size": 13}, "x": 0.02, "y": 0.98,
                     **({"text": title} if title is not None else {})}
-    # the legend above the plot, in rows: a side legend would squeeze the narrow panel's plot
-    out["legend"] = {**out["legend"], "font": {"size": 10}, "orientation": "h", "x": 0.0, "y": 1.02,
-                     "xanchor": "left", "yanchor": "bottom"}
+    # the legend in rows above the plot (below it when subplot titles sit above): a side
+    # legend would squeeze the narrow panel's plot
+    below = bool(out.get("annotations"))
+    out["legend"] = {**out["legend"], "font": {"size": 10}, "orientation": "h", "x": 0.0,
+                     "y": -0.12 if below else 1.02, "xanchor": "left", "yanchor": "top" if below else "bottom"}
     out["font"] = {**out["font"], "size": 10}
     return out
