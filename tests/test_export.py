@@ -35,7 +35,7 @@ HAVE_CHROMIUM = os.access(CHROMIUM, os.X_OK)
 needs_chromium = pytest.mark.skipif(not HAVE_CHROMIUM, reason=f"no Chromium at {CHROMIUM} (apt-get install chromium)")
 
 ALWAYS = ["scenario.toml", "metrics.json", "mission.viser", "index.html", "viewer.js", "viewer.css",
-          "snapshot.json", "viser-client/index.html", *(f"{n}.html" for n in FIGURE_TITLES)]
+          "snapshot.json", "viser-client/index.html", "plotly.min.js", *(f"{n}.html" for n in FIGURE_TITLES)]
 IMAGES = ["view.png", *(f"{n}.{ext}" for n in FIGURE_TITLES for ext in ("png", "svg"))]
 EXTERNAL = re.compile(r"<(?:script|link|img|iframe)\b[^>]*\b(?:src|href)\s*=\s*[\"']?\s*(?:https?:)?//", re.I)
 
@@ -81,8 +81,13 @@ def test_html_has_no_external_urls(snapshot: tuple[Path, int, str]) -> None:
         text = page.read_text(encoding="utf-8", errors="replace")
         hits = EXTERNAL.findall(text)
         assert not hits, f"{page.name} loads something from the network: {hits[:3]}"
-    # the figures carry plotly.js inline
-    assert "Plotly" in (out / "fig7_xy.html").read_text()[:6_000_000]
+    # the figures share one copy of plotly.js beside them (no network, no copy per page)
+    js = out / "plotly.min.js"
+    assert js.is_file() and "Plotly" in js.read_text(encoding="utf-8")[:200_000]
+    for name in FIGURE_TITLES:
+        page = (out / f"{name}.html").read_text(encoding="utf-8")
+        assert '<script src="plotly.min.js"' in page or 'src="plotly.min.js"' in page, name
+        assert len(page) < 1_000_000, f"{name}.html carries its own plotly.js"
 
 
 @needs_chromium

@@ -32,6 +32,23 @@
   `;
   document.head.appendChild(css);
 
+  // --- tell the server this tab has painted its controls -------------------------------------
+  // (it then sends plotly.js and shows the mission; see workbench/app/webclient.py)
+  const READY = "workbench: tab ready";
+  let readyButton = null;
+  new MutationObserver(() => {
+    if (!readyButton || !readyButton.isConnected) {
+      readyButton = [...document.querySelectorAll("button")].find((x) => x.textContent.trim() === READY) || null;
+    }
+    if (!readyButton) return;
+    const box = readyButton.parentElement || readyButton;
+    if (box.style.display !== "none") box.style.display = "none";  // kept hidden through re-renders
+    if (W.ready) return;
+    W.ready = true;
+    const b = readyButton;
+    requestAnimationFrame(() => requestAnimationFrame(() => b.click()));
+  }).observe(document.body, { childList: true, subtree: true, attributes: true, attributeFilter: ["style"] });
+
   // --- plotly.js, deferred ------------------------------------------------------------------
   const pending = new Map();
   let real = null;

@@ -53,7 +53,7 @@ from workbench.app.legend import legend_html, status_html
 from workbench.app.panel_plots import metrics_markdown
 from workbench.app.scene import LAYERS, MISSION_ROOT, SceneView, build_scene_data
 from workbench.app.timeline import SPEEDS, Timeline
-from workbench.app.webclient import defer_plotly, finish_tab, install_client_script
+from workbench.app.webclient import READY_LABEL, TabFinisher, defer_plotly, install_client_script
 from workbench.errors import WorkbenchError
 from workbench.figures import PANEL_TABS, PANEL_TITLES, Comparisons, comparison_runs, panel_figures
 from workbench.scenario import PRESET_DIR, Scenario, ScenarioError
@@ -240,6 +240,7 @@ class Workbench:
                                         brand_color=(31, 111, 209))
         self.server.gui.set_panel_label(APP_NAME)
         self.scene = SceneView(self.server, on_pick=self._on_pick)
+        self._tabs = TabFinisher(reveal=MISSION_ROOT)
         kw = {} if reject_delay is None else {"reject_delay": reject_delay}
         self._build_gui(base, label, **kw)
         self._set_initial_camera(base)
@@ -455,6 +456,9 @@ class Workbench:
             self.gui_snapshot = gui.add_button(
                 "Snapshot", icon=viser.Icon.CAMERA,
                 hint="Download a zip: your 3-D view, every figure (HTML/PNG/SVG), scenario, metrics, recording")
+        # hidden and clicked by client.js once a tab has painted its controls (see webclient)
+        self.gui_ready = gui.add_button(READY_LABEL)
+        self.gui_ready.on_click(lambda event: event.client is not None and self._tabs.finish(event.client))
         self._show_preset_state(base)
 
         self.gui_paper.on_update(self._guard(self._on_paper))
@@ -510,7 +514,7 @@ class Workbench:
 
     def _on_connect(self, client: viser.ClientHandle) -> None:
         try:
-            finish_tab(client, reveal=MISSION_ROOT)
+            self._tabs.connected(client)
             self._auto_frame[client.client_id] = (None, time.monotonic() + AUTO_FRAME_S)
             client.camera.on_update(lambda camera, c=client: self._on_camera_report(c))
             if self.last_error:
@@ -522,6 +526,7 @@ class Workbench:
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self.camera_mode.pop(client.client_id, None)
         self._auto_frame.pop(client.client_id, None)
+        self._tabs.disconnected(client)
 
     def _on_camera_report(self, client: viser.ClientHandle) -> None:
         """Frame a new tab's view for its real lens and aspect while its layout settles.

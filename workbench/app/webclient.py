@@ -5,9 +5,10 @@ buffer, so every tab runs it once on connecting.  Two heavy things would hold a 
 tab's first paint back: plotly.js (several MB to parse) and the first frame of the
 mission (software WebGL compiles every shader of it).  So `defer_plotly` keeps plotly.js
 out of that buffer, the scene keeps the mission under a frame that is hidden there, and
-`finish_tab` sends one tab the library and shows it the mission once the tab has shown
-its controls (it reports its camera after its first frame).  Figures that arrive
-before the library are queued by ``client.js`` and drawn when it lands.
+`TabFinisher` sends one tab the library and shows it the mission once the tab has
+painted its controls (``client.js`` then clicks a hidden button, `READY_LABEL`).
+Figures that arrive before the library are queued by ``client.js`` and drawn when it
+lands.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from typing import Any
 log = logging.getLogger("workbench.app")
 
 CLIENT_JS = Path(__file__).resolve().parent / "client.js"
-PLOTLY_FALLBACK_S = 4.0
-"""Send plotly.js this long after a tab connected even if it never reported its camera, s."""
+READY_FALLBACK_S = 8.0
+"""Finish a tab this long after it connected even if it never said it was ready, s."""
 
 
 def client_script() -> str:
@@ -46,34 +47,56 @@ def install_client_script(server: Any) -> None:
 
 
 def defer_plotly(server: Any) -> None:
-    """Keep plotly.js out of the buffer every tab replays on connecting (see `finish_tab`).
+    """Keep plotly.js out of the buffer every tab replays on connecting (see `TabFinisher`).
 
     Call before the first ``add_plotly`` on the server's GUI.
     """
     server.gui._setup_plotly_js = True  # viser sends the library once per GUI API; this one never
 
 
-def finish_tab(client: Any, *, reveal: str | None = None, fallback_s: float = PLOTLY_FALLBACK_S) -> threading.Event:
-    """Send one tab plotly.js and show it the scene under ``reveal``, once it has drawn its
-    first frame (or after ``fallback_s``).
+READY_LABEL = "workbench: tab ready"
+"""A button ``client.js`` hides and clicks once the tab has painted its controls."""
 
-    Returns:
-        An event set once both were queued for that tab.
+
+class TabFinisher:
+    """Sends each tab what it gets late (plotly.js, the mission), once per tab.
+
+    Args:
+        reveal: Scene node to show in the tab (hidden in what new tabs replay).
+        fallback_s: Finish a tab this long after it connected even if it never said it
+            was ready (``client.js`` blocked or broken).
     """
-    done = threading.Event()
-    lock = threading.Lock()
 
-    def send(_: Any = None) -> None:
-        with lock:
-            if done.is_set():
-                return
-            done.set()
+    def __init__(self, *, reveal: str | None = None, fallback_s: float = READY_FALLBACK_S) -> None:
+        self.reveal = reveal
+        self.fallback_s = float(fallback_s)
+        self._done: set[int] = set()
+        self._lock = threading.Lock()
+
+    def connected(self, client: Any) -> None:
+        """A tab connected: finish it after ``fallback_s`` unless it says it is ready first."""
+        timer = threading.Timer(self.fallback_s, self.finish, args=(client,))
+        timer.daemon = True
+        timer.start()
+
+    def disconnected(self, client: Any) -> None:
+        """A tab closed: nothing more is sent to it (its fallback timer finds it done)."""
+        with self._lock:
+            self._done.add(client.client_id)
+
+    def finish(self, client: Any) -> bool:
+        """Show the tab the mission and send it plotly.js (once); True if this call did it."""
+        with self._lock:
+            if client.client_id in self._done:
+                return False
+            self._done.add(client.client_id)
         try:
-            if reveal is not None:
+            if self.reveal is not None:
                 from viser import _messages
 
                 # to this tab only: the server's own copy of the node stays hidden for new tabs
-                client.gui._websock_interface.queue_message(_messages.SetSceneNodeVisibilityMessage(reveal, True))
+                client.gui._websock_interface.queue_message(_messages.SetSceneNodeVisibilityMessage(self.reveal,
+                                                                                                     True))
             import plotly.graph_objects as go
 
             # a per-tab (hidden) plot makes viser send the library over that tab's connection
@@ -81,12 +104,4 @@ def finish_tab(client: Any, *, reveal: str | None = None, fallback_s: float = PL
             client.flush()
         except Exception as exc:  # the tab closed meanwhile
             log.debug("workbench: tab not finished: %s", exc)
-
-    try:
-        client.camera.on_update(send)
-    except Exception as exc:
-        log.debug("workbench: no camera callback: %s", exc)
-    timer = threading.Timer(fallback_s, send)
-    timer.daemon = True
-    timer.start()
-    return done
+        return True
