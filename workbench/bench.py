@@ -1,4 +1,4 @@
-"""`workbench bench`: the performance figures of SPEC §11.
+"""`workbench bench`: the workbench's performance figures (planner, mission, UI, sweeps).
 
 Each section is a function returning a dict of JSON-ready figures; sections are
 measured after a warm-up (numba compilation, caches) and report the best of a few
@@ -62,7 +62,7 @@ def bench_mission(quick: bool) -> dict:
     return {"mission_ms": one * 1e3, "missions_per_s": n / batch}
 
 
-# --- UI latency (SPEC §11): the workbench's own section -----------------------------------
+# --- UI latency: the workbench's own section -----------------------------------
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = [

@@ -1,6 +1,6 @@
 """Snapshots of a mission: figures, 3-D view, scenario, metrics, recording and an offline viewer.
 
-A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
+A snapshot is a folder (the UI's Snapshot button, and ``workbench export``)::
 
     index.html, viewer.js, viewer.css   the report page (from static/), lists everything
     viser-client/index.html             viser's shipped client (copied by viser-build-client)
@@ -8,7 +8,7 @@ A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
     plotly.min.js                       the one copy of plotly.js the figures' HTML share
     view.png                            the 3-D view (the UI's camera, or a plotly render)
     scenario.toml                       the scenario as a preset file
-    metrics.json                        SPEC §7 metrics of the run (and the comparison runs)
+    metrics.json                        the run's metrics (and the comparison runs')
     mission.viser                       a recording of the whole mission (viser's serializer)
     snapshot.json                       the manifest the report page reads
 
