@@ -102,7 +102,8 @@ def test_pngs_decode_and_are_not_blank(snapshot: tuple[Path, int, str]) -> None:
             a = np.asarray(im.convert("RGB"), dtype=np.float64)
         assert a.shape[0] > 200 and a.shape[1] > 300, name
         colours = len(np.unique(a.reshape(-1, 3)[::7], axis=0))
-        assert a.std() > 8.0 and colours > 40, f"{name} looks blank (std {a.std():.1f}, {colours} colours)"
+        # palette-encoded (≤ 256 colours): a sparse plot keeps a few dozen; a blank one keeps 1-3
+        assert a.std() > 8.0 and colours > 20, f"{name} looks blank (std {a.std():.1f}, {colours} colours)"
     for name in [f for f in IMAGES if f.endswith(".svg")]:
         root = ET.parse(out / name).getroot()
         assert root.tag.endswith("svg") and len(list(root.iter())) > 20, name
