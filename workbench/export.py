@@ -1,13 +1,14 @@
 """Snapshots of a mission: figures, 3-D view, scenario, metrics, recording and an offline viewer.
 
-A snapshot is a folder (SPEC §8 Export, §10 ``workbench export``)::
+A snapshot is a folder (the UI's Snapshot button, and ``workbench export``)::
 
     index.html, viewer.js, viewer.css   the report page (from static/), lists everything
     viser-client/index.html             viser's shipped client (copied by viser-build-client)
-    <figure>.html / .png / .svg         every figure; the HTML is self-contained (offline)
+    <figure>.html / .png / .svg         every figure; the HTML works offline
+    plotly.min.js                       the one copy of plotly.js the figures' HTML share
     view.png                            the 3-D view (the UI's camera, or a plotly render)
     scenario.toml                       the scenario as a preset file
-    metrics.json                        SPEC §7 metrics of the run (and the comparison runs)
+    metrics.json                        the run's metrics (and the comparison runs')
     mission.viser                       a recording of the whole mission (viser's serializer)
     snapshot.json                       the manifest the report page reads
 
@@ -33,7 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from workbench._data import package_dir
-from workbench.figures import FIGURE_TITLES, mission_figures
+from workbench.figures import FIGURE_TITLES, Comparisons, comparison_runs, mission_figures
 from workbench.formatting import format_value
 
 if TYPE_CHECKING:
@@ -48,6 +49,7 @@ STATIC_FILES = ("index.html", "viewer.js", "viewer.css")
 VIEWER_DIR = "viser-client"
 RECORDING = "mission.viser"
 VIEW_PNG = "view.png"
+PLOTLY_JS = "plotly.min.js"
 BROWSER_CANDIDATES = ("/usr/bin/chromium", "chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 INSTALL_HINT = ("install Chromium with 'sudo apt-get install chromium' (Debian/Ubuntu) "
                 "or set BROWSER_PATH to a Chrome/Chromium executable")
@@ -137,6 +139,35 @@ def write_images(jobs: Sequence[tuple["go.Figure", Path, dict[str, Any]]], *,
         detail = str(errors[0]).splitlines()[0][:200] if errors else "no output for " + ", ".join(missing[:3])
         return f"PNG/SVG export failed for {len(errors) or len(missing)} image(s): {detail}"
     return None
+
+
+def compact_png(data: bytes) -> bytes:
+    """A PNG re-encoded with a 256-colour palette (a plot or a rendered view has few colours).
+
+    Transparency is flattened onto white, as the page shows it.  Figures and views come
+    out 4-10x smaller, which keeps a snapshot zip within a few MB.  Returns the input
+    unchanged when PIL is missing or the data is not an image.
+    """
+    try:
+        from PIL import Image
+    except ImportError:  # pragma: no cover - PIL ships with kaleido's stack
+        return data
+    try:
+        im: Image.Image = Image.open(io.BytesIO(data))
+        im.load()
+    except Exception:  # noqa: BLE001 - not an image: keep it as it is
+        return data
+    if im.mode in ("RGBA", "LA", "P"):
+        im = im.convert("RGBA")
+        flat = Image.new("RGB", im.size, (255, 255, 255))
+        flat.paste(im, mask=im.getchannel("A"))
+        im = flat
+    else:
+        im = im.convert("RGB")
+    q = im.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    out = io.BytesIO()
+    q.save(out, format="PNG", optimize=True)
+    return out.getvalue() if out.tell() < len(data) else data
 
 
 # --- the viewer -----------------------------------------------------------------------
@@ -261,6 +292,7 @@ def write_snapshot(
     images: bool = True,
     recording: bool = True,
     viewer: bool = True,
+    comparisons: Comparisons | None = None,
 ) -> SnapshotResult:
     """Write a snapshot of one mission into ``out_dir`` (created if needed).
 
@@ -276,6 +308,8 @@ def write_snapshot(
         images: Write PNG and SVG of every figure.
         recording: Write ``mission.viser``.
         viewer: Write the report page and copy viser's client beside it.
+        comparisons: The paired-seed and Fig 6 runs (`comparison_runs`); without them
+            those two figures are empty.
 
     Returns:
         A `SnapshotResult`; PNG/SVG failing (no Chromium) is reported in
@@ -284,11 +318,14 @@ def write_snapshot(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result = SnapshotResult(out_dir=out)
-    figs = mission_figures(batch, others, run=run)
+    figs = mission_figures(batch, others, run=run, comparisons=comparisons)
 
+    # one shared copy of plotly.js beside the pages (plotly writes it for "directory")
     for name, fig in figs.items():
-        fig.write_html(out / f"{name}.html", include_plotlyjs=True, full_html=True, config=HTML_CONFIG)
+        fig.write_html(out / f"{name}.html", include_plotlyjs="directory", full_html=True, config=HTML_CONFIG)
         result.files.append(f"{name}.html")
+    if (out / PLOTLY_JS).is_file():
+        result.files.append(PLOTLY_JS)
     (out / "scenario.toml").write_text(batch.scenario.to_toml(), encoding="utf-8")
     (out / "metrics.json").write_text(json.dumps(metrics_json(batch, others), indent=1), encoding="utf-8")
     result.files += ["scenario.toml", "metrics.json"]
@@ -301,13 +338,13 @@ def write_snapshot(
         (out / RECORDING).write_bytes(record_mission(batch, run=run))
         result.files.append(RECORDING)
     if view_png is not None:
-        (out / VIEW_PNG).write_bytes(view_png)
+        (out / VIEW_PNG).write_bytes(compact_png(view_png) if view_png else view_png)
         result.files.append(VIEW_PNG)
 
     if images:
         jobs: list[tuple[go.Figure, Path, dict[str, Any]]] = []
         for name, fig in figs.items():
-            jobs.append((fig, out / f"{name}.png", {"format": "png", "scale": 1.5}))
+            jobs.append((fig, out / f"{name}.png", {"format": "png", "scale": 1.25}))
             jobs.append((fig, out / f"{name}.svg", {"format": "svg"}))
         if view_png is None:
             jobs.append((figs["scene3d"], out / VIEW_PNG, {"format": "png", "width": 1280, "height": 800}))
@@ -318,6 +355,9 @@ def write_snapshot(
                     p.unlink()
         else:
             result.files += [p.name for _, p, _ in jobs]
+            for _, p, opts in jobs:
+                if opts.get("format") == "png":
+                    p.write_bytes(compact_png(p.read_bytes()))
 
     if viewer:
         result.viewer_error = copy_viser_client(out)
@@ -384,6 +424,7 @@ def snapshot_zip(
     run: int = 0,
     browser_path: str | os.PathLike[str] | None = None,
     viewer: bool = True,
+    comparisons: Comparisons | None = None,
 ) -> bytes:
     """The snapshot as zip bytes (for the UI's download); same content as `write_snapshot`.
 
@@ -393,7 +434,7 @@ def snapshot_zip(
     name = "snapshot-" + ("".join(c if c.isalnum() or c in "-_" else "_" for c in batch.scenario.name) or "mission")
     with tempfile.TemporaryDirectory(prefix="workbench-snapshot-") as tmp:
         write_snapshot(batch, tmp, view_png=view_png, others=others, run=run, browser_path=browser_path,
-                       viewer=viewer)
+                       viewer=viewer, comparisons=comparisons)
         return zip_directory(tmp, root=name)
 
 
@@ -415,6 +456,11 @@ def run_for_snapshot(scenario: "Scenario", *, compare: Iterable[str] = COMPARE_S
 def export_scenario(scenario: "Scenario", out_dir: str | os.PathLike[str], *,
                     browser_path: str | os.PathLike[str] | None = None,
                     progress: Callable[[float], None] | None = None) -> SnapshotResult:
-    """`workbench export`: fly the scenario (and its comparison strategies) and write its snapshot."""
-    batch, others = run_for_snapshot(scenario, progress=progress)
-    return write_snapshot(batch, out_dir, others=others, browser_path=browser_path)
+    """`workbench export`: fly the scenario and its comparisons (other strategies, paired seeds,
+    the Fig 6 speeds with this planner) and write its snapshot."""
+    from workbench.mission import run_missions
+
+    batch = run_missions(scenario, record_particles=300, progress=progress)
+    comparisons = comparison_runs(scenario)
+    return write_snapshot(batch, out_dir, others=comparisons.others, browser_path=browser_path,
+                          comparisons=comparisons)

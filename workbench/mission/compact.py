@@ -58,6 +58,11 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
         else:
             value = value.copy()
         updates[f.name] = value
+    plan = getattr(record, "plan", None)
+    if plan is not None and cols is not None:
+        # the flat planner output follows the kept slots (run r's slots at r·n …)
+        runs = np.arange(cols.shape[0])[:, None]
+        updates["plan"] = plan.take((runs * n + cols).ravel())
     if cols is not None:
         selected = updates["selected"]
         assert isinstance(selected, np.ndarray)
