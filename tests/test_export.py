@@ -36,7 +36,7 @@ HAVE_CHROMIUM = os.access(CHROMIUM, os.X_OK)
 needs_chromium = pytest.mark.skipif(not HAVE_CHROMIUM, reason=f"no Chromium at {CHROMIUM} (apt-get install chromium)")
 
 ALWAYS = ["scenario.toml", "metrics.json", "mission.viser", "index.html", "viewer.js", "viewer.css",
-          "snapshot.json", "viser-client/index.html", *(f"{n}.html" for n in FIGURE_TITLES)]
+          "snapshot.json", "viser-client/index.html", "plotly.min.js", *(f"{n}.html" for n in FIGURE_TITLES)]
 IMAGES = ["view.png", *(f"{n}.{ext}" for n in FIGURE_TITLES for ext in ("png", "svg"))]
 EXTERNAL = re.compile(r"<(?:script|link|img|iframe)\b[^>]*\b(?:src|href)\s*=\s*[\"']?\s*(?:https?:)?//", re.I)
 
@@ -82,8 +82,13 @@ def test_html_has_no_external_urls(snapshot: tuple[Path, int, str]) -> None:
         text = page.read_text(encoding="utf-8", errors="replace")
         hits = EXTERNAL.findall(text)
         assert not hits, f"{page.name} loads something from the network: {hits[:3]}"
-    # the figures carry plotly.js inline
-    assert "Plotly" in (out / "fig7_xy.html").read_text()[:6_000_000]
+    # the figures share one copy of plotly.js beside them (no network, no copy per page)
+    js = out / "plotly.min.js"
+    assert js.is_file() and "Plotly" in js.read_text(encoding="utf-8")[:200_000]
+    for name in FIGURE_TITLES:
+        html = (out / f"{name}.html").read_text(encoding="utf-8")
+        assert 'src="plotly.min.js"' in html, name
+        assert len(html) < 1_000_000, f"{name}.html carries its own plotly.js"
 
 
 @needs_chromium
@@ -98,7 +103,8 @@ def test_pngs_decode_and_are_not_blank(snapshot: tuple[Path, int, str]) -> None:
             a = np.asarray(im.convert("RGB"), dtype=np.float64)
         assert a.shape[0] > 200 and a.shape[1] > 300, name
         colours = len(np.unique(a.reshape(-1, 3)[::7], axis=0))
-        assert a.std() > 8.0 and colours > 40, f"{name} looks blank (std {a.std():.1f}, {colours} colours)"
+        # palette-encoded (≤ 256 colours): a sparse plot keeps a few dozen; a blank one keeps 1-3
+        assert a.std() > 8.0 and colours > 20, f"{name} looks blank (std {a.std():.1f}, {colours} colours)"
     for name in [f for f in IMAGES if f.endswith(".svg")]:
         root = ET.parse(out / name).getroot()
         assert root.tag.endswith("svg") and len(list(root.iter())) > 20, name

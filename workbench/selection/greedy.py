@@ -23,7 +23,7 @@ import numpy as np
 
 from workbench.errors import ParameterError
 from workbench.planning import PATH_SIZE
-from workbench.stages import Planner, Selection, SelectionInput
+from workbench.stages import PlanBatch, Planner, Selection, SelectionInput
 
 MODE_NONE = 0
 MODE_GREEDY = 1
@@ -84,6 +84,9 @@ class ReplanRecord:
         start_measured: The new plan started from the measured state (not the reference), (R,).
         phase2_only: The new plans flew the final phase alone, (R,).
         start_position, start_velocity: Where the new plans started, m and m/s, (R, 3).
+        plan: The planner's output for every slot of every run, flat (R·n,): snap,
+            feasibility outcome, phase times, start jump… (see `candidate_plan`); None
+            when the record was compacted.
     """
 
     t: float
@@ -106,11 +109,20 @@ class ReplanRecord:
     phase2_only: np.ndarray
     start_position: np.ndarray
     start_velocity: np.ndarray
+    plan: PlanBatch | None = None
+
+    def candidate_plan(self, r: int) -> PlanBatch | None:
+        """The planner's output for run ``r``'s n slots (index as ``leaders[r]``), or None."""
+        if self.plan is None:
+            return None
+        n = self.candidate.shape[1]
+        return self.plan.take(np.arange(r * n, (r + 1) * n))  # type: ignore[attr-defined]
 
     def run(self, r: int) -> "ReplanRecord":
         """The record of run ``r`` alone (batch axis kept, length 1)."""
         s = slice(r, r + 1)
-        return ReplanRecord(t=self.t, **{f.name: getattr(self, f.name)[s] for f in fields(self) if f.name != "t"})
+        sliced = {f.name: getattr(self, f.name)[s] for f in fields(self) if f.name not in ("t", "plan")}
+        return ReplanRecord(t=self.t, plan=self.candidate_plan(r), **sliced)
 
 
 class StrategySelector:
@@ -243,6 +255,6 @@ def select_paths(
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
         cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
         phase2_only=inp.phase2_only.copy(), start_position=np.asarray(st.position, dtype=np.float64).copy(),
-        start_velocity=np.asarray(st.velocity, dtype=np.float64).copy(),
+        start_velocity=np.asarray(st.velocity, dtype=np.float64).copy(), plan=plan,
     )
     return Selection(paths=new_paths, committed=committed, record=record)
