@@ -212,7 +212,6 @@ def test_cases_stated_in_the_design(order, c2, c3, t_i, t_f, tilt_deg) -> None:
 def test_boundary_and_interior_conditions(solved) -> None:
     for case, plan in solved:
         m = case.order
-        row = plan.packed[0]
         t_i, t_f = plan.t_i[0], plan.t_f[0]
         eps = 1e-12 * t_f
         ts = np.array([0.0, t_i - eps, t_i + eps, t_f - eps])
@@ -273,7 +272,6 @@ def test_energies_vanish_in_both_phases(solved) -> None:
 def test_cost_and_snap_against_quadrature(solved) -> None:
     nodes, weights = np.polynomial.legendre.leggauss(120)
     for case, plan in solved[:12]:
-        m = case.order
         row = plan.packed[0]
         t_i, t_f = plan.t_i[0], plan.t_f[0]
         s = -case.kw["r_s"] * case.d_hat

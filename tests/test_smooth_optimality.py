@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -62,7 +62,7 @@ class Problem:
                            approach=self.d_hat, follower_velocity=self.v0, follower_accel=self.a0, **extra)
 
 
-@lru_cache(maxsize=None)
+@cache
 def integration_maps(n: int, m: int) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
     """Linear maps on [−1, 1] (duration 2) from z = (start state x_0 … x_{m−1}, the N
     Legendre coefficients of the m-th derivative) to the Legendre coefficients of every
@@ -213,7 +213,8 @@ def random_problems(seed: int, n: int) -> list[Problem]:
         d_hat = -e0 / np.linalg.norm(e0) if len(out) % 3 else rng.normal(size=3)
         d_hat = d_hat / np.linalg.norm(d_hat)
         out.append(Problem(
-            order=order, e0=e0, v0=rng.uniform(-3.0, 3.0, 3), a0=rng.uniform(-1.0, 1.0, 3) if order == 3 else np.zeros(3),
+            order=order, e0=e0, v0=rng.uniform(-3.0, 3.0, 3),
+            a0=rng.uniform(-1.0, 1.0, 3) if order == 3 else np.zeros(3),
             d_hat=d_hat, w1=float(rng.uniform(0.8, 3.0)), w2=float(rng.uniform(0.8, 3.0)),
             r_s=float(rng.uniform(0.8, 2.0)), q=float(rng.choice([0.5, 1.0, 2.0])),
             c2=float(rng.uniform(0.1, 0.8)) if order == 2 else float(rng.choice([0.0, 0.3])),

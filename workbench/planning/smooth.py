@@ -16,8 +16,8 @@ Method, in four steps.
 1. *Modes.*  Per axis and phase the Euler–Lagrange equation
    ``Σ_j (−1)^j c_j u^{(2j)} + q_k u = 0`` (``u = e − s``) is linear with constant
    coefficients shared by every hypothesis, so its ``2m`` exponential modes are found once
-   per call (roots of a polynomial in ``λ²``).  Every mode is referenced at the end of
-   its interval where it grows (``e^{λ(t − t_end)}`` for Re λ > 0, ``e^{λ(t − t_start)}``
+   per weight set (roots of a polynomial in ``λ²``).  Every mode is referenced at the end
+   of its interval where it grows (``e^{λ(t − t_end)}`` for Re λ > 0, ``e^{λ(t − t_start)}``
    otherwise), so no exponential exceeds 1.  Phase 2 has a double zero root: the
    degree-1 polynomial part of the packed layout.  Nearly repeated roots (e.g. order 2
    with ``4 c_2 q = 1``) would make two modes collinear; the top weight ``c_m`` is then
@@ -27,24 +27,40 @@ Method, in four steps.
 2. *Fixed times.*  For fixed phase durations the problem is a convex quadratic
    programme.  Each phase is a fixed-end-point problem whose optimal cost is a quadratic
    form ``ζᵀ M(T) ζ`` of its end states ``ζ = (x(start), x(end))``,
-   ``x = (u, …, u^{(m−1)})``; ``M`` is assembled from the modes (integration by parts
-   turns the cost of an extremal into boundary terms), and ``M'``, ``M''`` follow from the
-   Riccati equation that the value function obeys in the end time.  The junction state
-   ``(ė, …, e^{(m−1)})(t_i)`` is the only unknown left (``m − 1`` numbers per axis, one
-   tiny shared matrix), and the optimal cost is a quadratic form of the data
+   ``x = (u, …, u^{(m−1)})``: ``M = B⁻ᵀ K B⁻¹`` with ``B`` the modes' end values and ``K``
+   the exact integral of products of modes (no cancellation for short phases).  ``M'``,
+   ``M''`` and all higher derivatives follow from the Riccati equation that the value
+   function obeys in its end time, so each phase's matrices are expanded in Taylor series
+   once per weight set, about centres spaced by at most 5 % of ``T`` and ``0.2/ρ`` (ρ the
+   fastest mode); a Newton step then costs a few hundred multiply-adds.  The junction
+   state ``(ė, …, e^{(m−1)})(t_i)`` is the only unknown left (``m − 1`` numbers per axis,
+   one tiny shared matrix), and the optimal cost is a quadratic form of the data
    ``(e0, v0, a0, d̂)`` per axis.
 3. *Free times, global minimum.*  The gradient of ``J(T1, T2)`` is minus the energies
    (first integrals) of the two phases, so its zeros are the free-time conditions
-   ``E_1 = E_2 = 0``; these have several roots.  Cold: the fixed-time cost is tabulated
-   once per call on a log grid of ``(T1, T2)`` as ``tr(Q_cell · S)`` with ``S`` the 3-axis
-   Gram matrix of the hypothesis's data (10 numbers for order 3), cells pruned by the
-   lower bound ``w1 T1 + w2 T2``; damped Newton (exact gradient and Hessian, Armijo
-   steps) from the best cell can only go down from it.  Warm: Newton from the tail of
-   the plan in force, which is optimal when nothing changed.
-4. *Outputs.*  Mode amplitudes are written straight into the packed layout of
+   ``E_1 = E_2 = 0``; these have several roots, and along flat valleys two minima can be
+   within 0.2 % of each other.  Cold: the fixed-time cost is tabled once per weight set
+   on a log grid as ``tr(Q_cell · S)`` with ``S`` the 3-axis Gram matrix of the
+   hypothesis's data (10 numbers for order 3); a coarse scan (pruned by the lower bound
+   ``w1 T1 + w2 T2``) picks the cells near the best and the coarse local minima, a
+   steepest descent on the fine grid turns each into a fine local minimum, and when the
+   follower is about to reach the safety point the exact cost profile at its arrival time
+   adds a start (that basin is narrower than any grid).  A few Newton steps from each
+   start, then the best (and any within 0.1 %) is finished: saddle-free Newton (the
+   Hessian's eigenvalues by magnitude: the curvatures in ``T1`` and ``T2`` can differ by
+   1e8) with Armijo steps, so the cost never rises above its start; the last, tiny step
+   is taken to second order without a confirming evaluation.  Warm: Newton from the tail
+   of the plan in force, which is optimal when nothing changed (it stays in that basin).
+4. *Outputs.*  Mode amplitudes (``B⁻¹`` from its expansion, refined once against the
+   exact ``B``) are written straight into the packed layout of
    `workbench.planning.reference`; ``∫|snap|²`` is a closed form over mode products;
    speed, acceleration, tilt and specific thrust are sampled along both phases (the
-   count grows with the stiffest mode) with a parabolic refinement of each peak.
+   count grows with the stiffest mode) with a cubic Hermite refinement of each peak.
+
+Short phases are ill-conditioned by nature (``ρT ≪ 1``: the cost varies like ``T^{1−2m}``);
+phases shorter than ``0.05/ρ`` are not planned, and below ``ρT ≈ 0.3`` the cost carries
+about ``1e-15/(ρT)^{2m}`` relative rounding noise (times and boundary conditions keep
+their accuracy).
 
 Inside the safety radius (by default) phase 2 is planned alone with the same end
 conditions and a free duration (a 1-D table and Newton), status ``inside``.
@@ -53,12 +69,13 @@ conditions and a free duration (a 1-D table and Newton), status ``inside``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Sequence
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
 from workbench.errors import ParameterError, require_finite, require_nonneg_finite, require_positive_finite
@@ -126,8 +143,8 @@ _GRID_T = np.geomspace(0.03, 100.0, 121)
 alone).  The coarse scan uses every `_COARSE_STEP`-th duration (ratio 1.31)."""
 _GRID_T.setflags(write=False)
 _COARSE_STEP = 4
-_TAYLOR_TERMS = 12
-"""Terms of each Taylor expansion of a phase's matrices."""
+_TAYLOR_TERMS = 13
+"""Terms of each Taylor expansion (12 left for the first derivative in T)."""
 _TAYLOR_REACH = 0.1
 """An expansion is used only within ``|δ| ≤ 0.1/ρ`` and ``|δ| ≤ 2.5 %`` of its centre
 (the series converge within about ``0.5/ρ``, and within ``T`` of ``T``), where 12 terms
@@ -758,27 +775,37 @@ def _expand_kernel(
 
 
 @njit(cache=True)
-def _phase_taylor(tay_e: np.ndarray, delta: float, n: int, PM: np.ndarray, acc: np.ndarray) -> None:
-    """``M``, ``M'``, ``M''`` at ``centre + δ`` by Horner from the expansion ``tay_e``.
+def _phase_taylor(tay_e: np.ndarray, delta: float, tri: np.ndarray, nt: int, PM: np.ndarray, acc: np.ndarray) -> None:
+    """``M``, ``M'``, ``M''`` at ``centre + δ`` from the expansion ``tay_e``.
 
-    ``tay_e[w, j]`` holds the upper triangle of coefficient ``j`` of matrix ``w``, packed
-    row by row (contiguous, so the loop vectorises).
+    ``tay_e[j, c]``: the coefficient ``A_j = M^{(j)}/j!`` at entry ``tri[c] = (row, col)``
+    (upper triangle, only the entries that meet a non-zero end-state component; the
+    others are left as they are, and multiply zeros).  One Horner pass gives the value
+    and both derivatives of every entry.
     """
-    nk = tay_e.shape[1]
-    nt = tay_e.shape[2]
-    for w in range(3):
-        # direct indexing: a view per coefficient would cost more than its arithmetic
+    nk = tay_e.shape[0]
+    p0 = acc[0]
+    p1 = acc[1]
+    p2 = acc[2]
+    for c in range(nt):
+        p0[c] = tay_e[nk - 1, c]
+        p1[c] = 0.0
+        p2[c] = 0.0
+    for j in range(nk - 2, -1, -1):
+        row = tay_e[j]
         for c in range(nt):
-            acc[c] = tay_e[w, nk - 1, c]
-        for j in range(nk - 2, -1, -1):
-            for c in range(nt):
-                acc[c] = acc[c] * delta + tay_e[w, j, c]
-        c = 0
-        for a in range(n):
-            for b in range(a, n):
-                PM[w, a, b] = acc[c]
-                PM[w, b, a] = acc[c]
-                c += 1
+            p2[c] = p2[c] * delta + 2.0 * p1[c]
+            p1[c] = p1[c] * delta + p0[c]
+            p0[c] = p0[c] * delta + row[c]
+    for c in range(nt):
+        a = tri[c, 0]
+        b = tri[c, 1]
+        PM[0, a, b] = p0[c]
+        PM[0, b, a] = p0[c]
+        PM[1, a, b] = p1[c]
+        PM[1, b, a] = p1[c]
+        PM[2, a, b] = p2[c]
+        PM[2, b, a] = p2[c]
 
 
 @njit(cache=True)
@@ -832,7 +859,9 @@ def _small_inverse(a: np.ndarray, k: int, out: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def _start_states(m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: bool, Z1: np.ndarray, Z2: np.ndarray) -> None:
+def _start_states(
+    m: int, dv: np.ndarray, r_s: float, v_c: float, two_phase: bool, Z1: np.ndarray, Z2: np.ndarray
+) -> None:
     """End states of both phases with the junction unknowns set to 0, per axis.
 
     ``dv[k] = (e0, v0, [a0], d̂)`` of axis k.  Two phases: phase 1 runs from
@@ -1374,7 +1403,7 @@ def _centre_for(T: float, cent: np.ndarray, n_cent: int, reach: float) -> int:
 
 @njit(cache=True)
 def _phase_at(
-    m: int, T: float, tay: np.ndarray, cent: np.ndarray, n_cent: int, reach: float,
+    m: int, T: float, tay: np.ndarray, tri: np.ndarray, nt: int, cent: np.ndarray, n_cent: int, reach: float,
     lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray, vim: np.ndarray,
     omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: int, cw: np.ndarray,
     PM: np.ndarray, F: np.ndarray, far: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
@@ -1388,7 +1417,7 @@ def _phase_at(
     """
     e = _centre_for(T, cent, n_cent, reach)
     if e >= 0:
-        _phase_taylor(tay[e], T - cent[e], 2 * m, PM, acc)
+        _phase_taylor(tay[e], T - cent[e], tri, nt, PM, acc)
         return e
     if _phase_mats(m, lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, T, F, far, PM, X, piv, OF):
         return -1
@@ -1426,7 +1455,8 @@ def _keep_lowest(val: float, t1: float, t2: float, n_have: int, cand_T: np.ndarr
 @njit(cache=True)
 def _cold_starts(
     two: bool, svec: np.ndarray, nsym: int, tab2: np.ndarray, tab1: np.ndarray, grid: np.ndarray,
-    w1: float, w2: float, lbc: np.ndarray, fidx: np.ndarray, tabc: np.ndarray, cv: np.ndarray, fv: np.ndarray,
+    w1: float, w2: float, lbc: np.ndarray, crow: np.ndarray, ccol: np.ndarray, tabc: np.ndarray, cv: np.ndarray,
+    fv: np.ndarray,
     win: np.ndarray, win_J: np.ndarray, cand_T: np.ndarray, cand_J: np.ndarray, t_arrive: float,
     m1_arrive: np.ndarray, p2tab: np.ndarray, m: int, r_s: float, work_p: np.ndarray,
 ) -> int:
@@ -1434,14 +1464,14 @@ def _cold_starts(
 
     Phase 2 alone: every tabled duration, local minima within `_FINE_MARGIN` of the best.
     Two phases: the coarse grid in order of its lower bound ``w1 T1 + w2 T2`` (a cell
-    that cannot beat the best is never evaluated), then the fine grid around the coarse
-    cells within `_WIN_MARGIN` of the best and the coarse local minima within
-    `_START_MARGIN`, and the fine local minima within `_FINE_MARGIN` of the best fine
-    cell.  ``t_arrive`` (> 0 when the follower's motion reaches the safety point within
+    that cannot beat the best is never evaluated); from the coarse cells within
+    `_WIN_MARGIN` of the best and the coarse local minima within `_START_MARGIN`, a
+    steepest descent on the fine grid; the distinct fine minima within `_FINE_MARGIN` of
+    the best are the starts.  ``t_arrive`` (> 0 when the follower's motion reaches the safety point within
     `_ARRIVE_MAX`) adds up to two starts at that ``T1``: a phase 1 that is about to end has
     a basin narrower than any grid.  Returns the number of starts written to ``cand_T``.
 
-    ``cv`` (coarse, (nc, nc)) and ``fv`` (per window, (windows, 2c+1, 2c+1)) are work arrays.
+    ``cv`` (coarse, (nc, nc)) and ``fv`` are work arrays.
     """
     nf = grid.shape[0]
     n_cand = 0
@@ -1470,11 +1500,10 @@ def _cold_starts(
         if lb >= best + _START_MARGIN * abs(best):
             break  # every later cell costs at least its time terms
         jv = lb + _dot(tabc[q], svec, nsym)
-        f = fidx[q]
-        cv[(f // nf) // cs, (f % nf) // cs] = jv
+        cv[crow[q], ccol[q]] = jv
         if jv < best:
             best = jv
-    # refinement windows: coarse cells close to the best, and coarse local minima
+    # refinement starts: coarse cells close to the best, and coarse local minima
     n_win = 0
     for r in range(nc):
         for c in range(nc):
@@ -1490,69 +1519,45 @@ def _cold_starts(
                             take = False
             if take:
                 n_win = _keep_lowest(jv, float(r * cs), float(c * cs), n_win, win, win_J)
-    # fine scan of each window (±1 coarse cell), then its local minima close to the best
+    # steepest descent on the fine grid from each: a fine local minimum per start
     best_f = math.inf
-    bf1 = 0.0
-    bf2 = 0.0
-    wsz = fv.shape[1]
     for k in range(n_win):
-        a0 = int(win[k, 0]) - cs
-        b0 = int(win[k, 1]) - cs
-        for i in range(wsz):
-            a = a0 + i
-            for j in range(wsz):
-                b = b0 + j
-                if a < 0 or b < 0 or a >= nf or b >= nf:
-                    fv[k, i, j] = math.inf
-                    continue
-                jv = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
-                fv[k, i, j] = jv
-                if jv < best_f:
-                    best_f = jv
-                    bf1 = grid[a]
-                    bf2 = grid[b]
+        a = int(win[k, 0])
+        b = int(win[k, 1])
+        jv = win_J[k]
+        for _ in range(8 * cs):
+            na = a
+            nb = b
+            for da in range(-1, 2):
+                for db in range(-1, 2):
+                    aa = a + da
+                    bb = b + db
+                    if (da == 0 and db == 0) or aa < 0 or bb < 0 or aa >= nf or bb >= nf:
+                        continue
+                    v = w1 * grid[aa] + w2 * grid[bb] + _dot(tab2[aa * nf + bb], svec, nsym)
+                    if v < jv:
+                        jv = v
+                        na = aa
+                        nb = bb
+            if na == a and nb == b:
+                break
+            a = na
+            b = nb
+        fv[0, 0, k] = jv
+        fv[0, 1, k] = grid[a]
+        fv[0, 2, k] = grid[b]
+        if jv < best_f:
+            best_f = jv
     for k in range(n_win):
-        a0 = int(win[k, 0]) - cs
-        b0 = int(win[k, 1]) - cs
-        for i in range(wsz):
-            for j in range(wsz):
-                jv = fv[k, i, j]
-                if not (jv <= best_f + _FINE_MARGIN * abs(best_f)):
-                    continue
-                is_min = True
-                for di in range(-1, 2):
-                    for dj in range(-1, 2):
-                        if di == 0 and dj == 0:
-                            continue
-                        ii = i + di
-                        jj = j + dj
-                        a = a0 + ii
-                        b = b0 + jj
-                        if a < 0 or b < 0 or a >= nf or b >= nf:
-                            continue
-                        if 0 <= ii < wsz and 0 <= jj < wsz:
-                            v = fv[k, ii, jj]
-                        else:  # beyond the window: the table has it
-                            v = w1 * grid[a] + w2 * grid[b] + _dot(tab2[a * nf + b], svec, nsym)
-                        # strict on one side so a plateau yields one minimum
-                        if v < jv or (v == jv and (di < 0 or (di == 0 and dj < 0))):
-                            is_min = False
-                if is_min:
-                    t1 = grid[a0 + i]
-                    t2 = grid[b0 + j]
-                    dup = False
-                    for q in range(n_cand):
-                        if cand_T[q, 0] == t1 and cand_T[q, 1] == t2:
-                            dup = True
-                    if not dup:
-                        n_cand = _keep_lowest(jv, t1, t2, n_cand, cand_T, cand_J)
-    # the best fine cell always starts a run (its minimum may lie beyond every window)
-    have = False
-    for q in range(n_cand):
-        if cand_T[q, 0] == bf1 and cand_T[q, 1] == bf2:
-            have = True
-    if not have and math.isfinite(best_f):
-        n_cand = _keep_lowest(best_f, bf1, bf2, n_cand, cand_T, cand_J)
+        jv = fv[0, 0, k]
+        if not (jv <= best_f + _FINE_MARGIN * abs(best_f)):
+            continue
+        dup = False
+        for q in range(n_cand):
+            if cand_T[q, 0] == fv[0, 1, k] and cand_T[q, 1] == fv[0, 2, k]:
+                dup = True
+        if not dup:
+            n_cand = _keep_lowest(jv, fv[0, 1, k], fv[0, 2, k], n_cand, cand_T, cand_J)
     if t_arrive > 0.0:
         # the cost along T2 at T1 = t_arrive exactly (the table's rows are too far apart:
         # the cost is steep in T1 when phase 1 is about to end), on the coarse T2 grid;
@@ -1581,8 +1586,8 @@ def _cold_starts(
                         if sv == 1 and v != 0:
                             break
                         iv = (nd - 1 if sv == 1 else 0) if v == 0 else (v if v < m else nd + v - m - 1)
-                        fv = r_s if sv == 1 else 1.0
-                        P1[iu, iv] += fu * fv * mv
+                        fw = r_s if sv == 1 else 1.0
+                        P1[iu, iv] += fu * fw * mv
         P = work_p[1]
         j_a0 = math.inf
         j_a1 = math.inf
@@ -1666,8 +1671,9 @@ def _cold_starts(
 @njit(cache=True)
 def _newton(
     m: int, two: bool, w1: float, w2: float, gscale: float, t_floor: float, T1: float, T2: float,
-    max_evals: int, slot_a: int, slot_b: int, tay: np.ndarray, cent: np.ndarray, n_cent: int,
-    reach: float, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray, vre: np.ndarray,
+    max_evals: int, slot_a: int, slot_b: int, tay: np.ndarray, tri: np.ndarray, tnt: np.ndarray,
+    cent: np.ndarray, n_cent: int, reach: float, lre: np.ndarray, lim: np.ndarray, kind: np.ndarray, ref: np.ndarray,
+    vre: np.ndarray,
     vim: np.ndarray, omr: np.ndarray, omc: np.ndarray, omv: np.ndarray, omn: np.ndarray, cw: np.ndarray,
     PM: np.ndarray, PF: np.ndarray, PFAR: np.ndarray, SE: np.ndarray, Z1: np.ndarray, Z2: np.ndarray,
     EV: np.ndarray, Z1s: np.ndarray, Z2s: np.ndarray, X: np.ndarray, piv: np.ndarray, OF: np.ndarray,
@@ -1712,11 +1718,14 @@ def _newton(
         okn = True
         SE[nxt, 0] = 0
         if two:
-            SE[nxt, 0] = _phase_at(m, T1n, tay[0], cent, n_cent, reach, lre[0], lim[0], kind[0], ref[0], vre[0],
+            SE[nxt, 0] = _phase_at(m, T1n, tay[0], tri[0], tnt[0], cent, n_cent, reach, lre[0], lim[0], kind[0],
+                                   ref[0], vre[0],
                                    vim[0], omr[0], omc[0], omv[0], omn[0], cw[0], PM[nxt, 0], PF[nxt, 0],
                                    PFAR[nxt, 0], X, piv, OF, tacc)
             okn = SE[nxt, 0] > -2
-        SE[nxt, 1] = _phase_at(m, T2n, tay[1], cent, n_cent, reach, lre[1], lim[1], kind[1], ref[1], vre[1],
+        t2tab = 1 if two else 2  # phase 2's end states differ alone and after phase 1
+        SE[nxt, 1] = _phase_at(m, T2n, tay[t2tab], tri[t2tab], tnt[t2tab], cent, n_cent, reach, lre[1], lim[1],
+                               kind[1], ref[1], vre[1],
                                vim[1], omr[1], omc[1], omv[1], omn[1], cw[1], PM[nxt, 1], PF[nxt, 1],
                                PFAR[nxt, 1], X, piv, OF, tacc)
         okn = okn and SE[nxt, 1] > -2
@@ -1849,9 +1858,9 @@ def _plan_kernel(
     phase2_only: np.ndarray, warm: np.ndarray, use_warm: bool, n_levels: int,
     LRE: np.ndarray, LIM: np.ndarray, KIND: np.ndarray, REF: np.ndarray, VRE: np.ndarray, VIM: np.ndarray,
     OMR: np.ndarray, OMC: np.ndarray, OMV: np.ndarray, OMN: np.ndarray, CW: np.ndarray, RHO: np.ndarray,
-    CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TBI: np.ndarray,
+    CENT: np.ndarray, NCENT: np.ndarray, TAY: np.ndarray, TRI: np.ndarray, TNT: np.ndarray, TBI: np.ndarray,
     grid: np.ndarray, TAB2: np.ndarray, TAB1: np.ndarray, P2TAB: np.ndarray,
-    lbc: np.ndarray, fidx: np.ndarray, TABC: np.ndarray, limits: np.ndarray, t0: float,
+    lbc: np.ndarray, crow: np.ndarray, ccol: np.ndarray, TABC: np.ndarray, limits: np.ndarray, t0: float,
     summary: np.ndarray, status: np.ndarray, feas: np.ndarray, packed: np.ndarray, write_paths: bool,
 ) -> None:
     n = 2 * m
@@ -1860,7 +1869,7 @@ def _plan_kernel(
     nsym = nd * (nd + 1) // 2
     vmax, amax, tiltmax, thrmax = limits[0], limits[1], limits[2], limits[3]
     nslot = 3  # 0 and 1 alternate in the line search, 2 keeps the best of several starts
-    PM = np.empty((nslot, 2, 4, n, n))
+    PM = np.zeros((nslot, 2, 4, n, n))  # entries no expansion writes stay 0
     PF = np.empty((nslot, 2, 2, _ND, n))
     PFAR = np.empty((nslot, 2, n, 2))
     SE = np.empty((nslot, 2), dtype=np.int64)  # expansion used per slot and phase (−1: exact)
@@ -1873,7 +1882,7 @@ def _plan_kernel(
     X = np.empty((n, n))
     OF = np.empty((n, n))
     piv = np.empty(n, dtype=np.int64)
-    tacc = np.empty(n * (n + 1) // 2)
+    tacc = np.empty((3, n * (n + 1) // 2))
     work = np.empty((8, 2))
     dv = np.empty((3, nd))
     svec = np.empty(nsym)
@@ -2033,11 +2042,12 @@ def _plan_kernel(
             if not from_warm:
                 t_arr = t_arrive if lev == 0 else 0.0
                 if t_arr > 0.0:
-                    if _phase_at(m, t_arr, TAY[lev, 0], CENT[lev], NCENT[lev], reach, lre[0], lim[0], kind[0], ref[0],
+                    if _phase_at(m, t_arr, TAY[lev, 0], TRI[0], TNT[0], CENT[lev], NCENT[lev], reach, lre[0], lim[0],
+                                 kind[0], ref[0],
                                  vre[0], vim[0], OMR[lev, 0], OMC[lev, 0], OMV[lev, 0], OMN[lev, 0], cw[0], PM[2, 0],
                                  PF[2, 0], PFAR[2, 0], X, piv, OF, tacc) < -1:
                         t_arr = 0.0
-                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, lbc, fidx, TABC[lev],
+                n_cand = _cold_starts(two, svec, nsym, TAB2[lev], TAB1[lev], grid, w1, w2, lbc, crow, ccol, TABC[lev],
                                       cvals, fvals, win, win_J, cand_T, cand_J, t_arr, PM[2, 0, _W_M],
                                       P2TAB[lev], m, r_s, work_p)
             # --- damped Newton on J(T1, T2) (J(T) alone), whose gradient is −(E_1, E_2) ---
@@ -2060,7 +2070,8 @@ def _plan_kernel(
                     # (and any basin within 0.1 % of it)
                     for r in range(n_cand):
                         slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], _SCOUT_EVALS,
-                                       0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
+                                       0, 1, TAY[lev], TRI, TNT, CENT[lev], NCENT[lev], reach, lre, lim, kind, ref,
+                                       vre, vim,
                                        OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
                                        Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, False)
                         evals += int(nres[2])
@@ -2090,7 +2101,7 @@ def _plan_kernel(
                                 n_final += 1
             for r in range(n_final):
                 slot = _newton(m, two, w1, w2, gscale, t_floor, runs_T[r, 0], runs_T[r, 1], 4 * _MAX_NEWTON,
-                               0, 1, TAY[lev], CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
+                               0, 1, TAY[lev], TRI, TNT, CENT[lev], NCENT[lev], reach, lre, lim, kind, ref, vre, vim,
                                OMR[lev], OMC[lev], OMV[lev], OMN[lev], cw, PM, PF, PFAR, SE, Z1, Z2, EV,
                                Z1s, Z2s, X, piv, OF, tacc, work, nres, DY, True)
                 evals += int(nres[2])
@@ -2181,7 +2192,8 @@ def _plan_kernel(
             rho = RHO[lev]
             if two:
                 ns = min(int(_SAMPLES_PER_RHO_T * rho * T1) + _MIN_SAMPLES, _MAX_SAMPLES)
-                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef, vals)
+                _sample_phase(nmodes[0], mlam[0], mtau[0], mamp[0], poly[0], T1, ns, leader_vels[i], peaks, xs, coef,
+                              vals)
             ns = min(int(_SAMPLES_PER_RHO_T * rho * T2) + _MIN_SAMPLES, _MAX_SAMPLES)
             _sample_phase(nmodes[1], mlam[1], mtau[1], mamp[1], poly[1], T2, ns, leader_vels[i], peaks, xs, coef, vals)
             flags = FEASIBLE
@@ -2298,6 +2310,8 @@ class _Levels:
     cent: np.ndarray
     ncent: np.ndarray
     tay: np.ndarray
+    tri: np.ndarray
+    tnt: np.ndarray
     tbi: np.ndarray
     tab2: np.ndarray
     tab1: np.ndarray
@@ -2340,6 +2354,27 @@ def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, 
             _expand_kernel(order, lre[lev, ph], lim[lev, ph], kind[lev, ph], ref[lev, ph], vre[lev, ph],
                            vim[lev, ph], omr[lev, ph], omc[lev, ph], omv[lev, ph], int(omn[lev, ph]), cw[lev, ph],
                            centres[lev], tay[lev, ph, :k], tbi[lev, ph, :k])
+    # the Newton iteration only meets the entries of M whose row and column carry a
+    # non-zero end-state component: phase 1 never sees u(t_i) (= 0), phase 2 never sees
+    # u(t_i) (two phases) nor e^{(2..)}(t_f), phase 2 alone never sees u(t_f) … as stored
+    # here: tables 0 (phase 1), 1 (phase 2 after phase 1), 2 (phase 2 alone)
+    m = order
+    subsets = [
+        [i for i in range(n) if i != m],
+        [i for i in range(n) if i != 0 and i < m + 2],
+        [i for i in range(n) if i != m and i < m + 2],
+    ]
+    full = {(a, b): c for c, (a, b) in enumerate((a, b) for a in range(n) for b in range(a, n))}
+    nt_max = max(len(sub) * (len(sub) + 1) // 2 for sub in subsets)
+    tri = np.zeros((3, nt_max, 2), dtype=np.int64)
+    tnt = np.zeros(3, dtype=np.int64)
+    tay_sub = np.zeros((n_levels, 3, nc, _TAYLOR_TERMS, nt_max))
+    for t, sub in enumerate(subsets):
+        pairs = [(a, b) for i, a in enumerate(sub) for b in sub[i:]]
+        tnt[t] = len(pairs)
+        tri[t, : len(pairs)] = pairs
+        tay_sub[:, t, :, :, : len(pairs)] = tay[:, 0 if t == 0 else 1, :, 0][..., [full[p] for p in pairs]]
+    tay = tay_sub
     nd = order + 1
     nsym = nd * (nd + 1) // 2
     ng = _GRID_T.shape[0]
@@ -2362,9 +2397,10 @@ def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, 
                             float(T), F, far, PM, X, piv, OF)
                 mscan[ph, a] = PM[_W_M]
         _tables_kernel(order, mscan[0], mscan[1], r_s, v_c, tab2[lev], tab1[lev], p2tab[lev])
-    arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tbi, tab2, tab1, p2tab)
-    for a in arrays:
-        a.setflags(write=False)
+    arrays = (lre, lim, kind, ref, vre, vim, omr, omc, omv, omn, cw, rho, cent, ncent, tay, tri, tnt, tbi, tab2, tab1,
+              p2tab)
+    for arr in arrays:
+        arr.setflags(write=False)
     return _Levels(tuple(modes), *arrays)
 
 
@@ -2451,11 +2487,11 @@ class SmoothPlan:
             raise ValueError("this plan was made with paths=False; re-plan with paths=True")
         return self.packed
 
-    def phase(self, t: np.ndarray | float) -> np.ndarray:
+    def phase(self, t: ArrayLike) -> np.ndarray:
         """Phase at relative times ``t`` (s): 1 approach, 2 final, 3 done; (N, M)."""
         return evaluate_paths(self._require_paths(), np.maximum(np.atleast_1d(t), 0.0), relative=True)[1]
 
-    def evaluate(self, t: np.ndarray | float, *, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, *, order: int = 0) -> np.ndarray:
         """The ``order``-th time derivative of the absolute path at relative times ``t``.
 
         Args:
@@ -2616,7 +2652,9 @@ def plan_smooth(
     fine = (rows[:, None] * nf + cols[None, :]).reshape(-1)
     lb = (w1 * _GRID_T[rows][:, None] + w2 * _GRID_T[cols][None, :]).reshape(-1)
     order_c = np.argsort(lb, kind="stable")
-    fidx = np.ascontiguousarray(fine[order_c])
+    fidx = fine[order_c]
+    crow = np.ascontiguousarray(fidx // nf // _COARSE_STEP)
+    ccol = np.ascontiguousarray(fidx % nf // _COARSE_STEP)
     lbc = np.ascontiguousarray(lb[order_c])
     tabc = np.ascontiguousarray(lv_.tab2[:, fidx])
     summary = np.empty((n, _NCOL))
@@ -2626,8 +2664,8 @@ def plan_smooth(
     _plan_kernel(
         order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
         warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
-        lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tbi, _GRID_T,
-        lv_.tab2, lv_.tab1, lv_.p2tab, lbc, fidx, tabc, lim, t0, summary, status, feas, packed, paths,
+        lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tri, lv_.tnt, lv_.tbi, _GRID_T,
+        lv_.tab2, lv_.tab1, lv_.p2tab, lbc, crow, ccol, tabc, lim, t0, summary, status, feas, packed, paths,
     )
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
