@@ -2318,7 +2318,7 @@ class _Levels:
     p2tab: np.ndarray
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=6)  # ~7 MB per rung (45 MB for a 7-rung ladder), ~50 ms to build one
 def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, n_levels: int) -> _Levels:
     """The ladder's modes, expansions and tables (cached: they depend on the weights only)."""
     modes = []
