@@ -127,3 +127,27 @@ def test_drag_blind_follower_does_not_dock() -> None:
     s = Scenario.load("paper_fig5_ideal").with_overrides(["follower.bias_tau=0", "mission.time_limit=25"])
     m = run_missions(s).metrics[0]
     assert not m["docked"] and m["closest_approach"] > 0.3
+
+
+def test_stage_timer_changes_no_result_and_accounts_for_the_batch() -> None:
+    import time
+
+    from workbench.mission.profiling import STAGES, StageTimer
+
+    s = Scenario().with_overrides(["mission.time_limit=8"])
+    seeds = np.array([3, 11])
+    plain = run_missions(s, seeds)
+    timer = StageTimer()
+    t = time.perf_counter()
+    timed = run_missions(s, seeds, timer=timer)
+    timer.total = time.perf_counter() - t
+    assert timed.metrics == plain.metrics
+    np.testing.assert_array_equal(timed.log.data, plain.log.data)
+    shares = timer.shares()
+    assert list(shares) == list(STAGES)
+    assert abs(sum(shares.values()) - 1.0) < 1e-9
+    # every stage the loop calls was seen; planning is nested in selection and not counted twice
+    for name in ("estimator update", "hypothesis set", "planning", "selection", "flight kernel", "metrics"):
+        assert timer.seconds[name] > 0.0, name
+    assert sum(v for k, v in timer.seconds.items() if k != "other") <= timer.total
+    assert all(v >= 0.0 for v in timer.cpu.values())

@@ -253,6 +253,45 @@ TARGETS = {
 }
 
 
+def profile_mission(quick: bool) -> dict:
+    """Per-stage share of one Monte Carlo batch (`workbench.mission.profiling`), order 1
+    (field defaults) and order 3 (the default preset), after a warm-up batch."""
+    from workbench.mission import run_missions
+    from workbench.mission.profiling import StageTimer
+    from workbench.scenario import Scenario
+
+    seeds = np.arange(32 if quick else 400)
+    out: dict = {}
+    for name, sc in (("order1", Scenario()), ("order3", Scenario.load("default"))):
+        sc = sc.with_overrides(["mission.time_limit=20"])
+        run_missions(sc, seeds[:32])  # warm-up: numba compilation or cache load, thread pools
+        timer = StageTimer()
+        t, c = time.perf_counter(), time.process_time()
+        run_missions(sc, seeds, timer=timer)
+        timer.total, timer.total_cpu = time.perf_counter() - t, time.process_time() - c
+        out[name] = {"missions": int(seeds.size), "batch_s": timer.total, "batch_cpu_s": timer.total_cpu,
+                     "missions_per_s": seeds.size / timer.total, "share": timer.shares(),
+                     "cpu_share": timer.shares(cpu=True)}
+    return out
+
+
+def run_profile(*, as_json: bool, quick: bool) -> int:
+    """Print `profile_mission` (a table of shares, or one JSON object)."""
+    results = profile_mission(quick)
+    if as_json:
+        print(json.dumps(results))
+        return 0
+    for name, r in results.items():
+        print(f"{name}: {r['missions']} missions in {r['batch_s']:.3f} s wall ({r['missions_per_s']:.0f}/s), "
+              f"{r['batch_cpu_s']:.3f} s CPU (all threads)")
+        print(f"  {'stage':>17}  {'wall %':>6} {'wall ms':>9}  {'CPU %':>6} {'CPU ms':>9}")
+        for stage, share in r["share"].items():
+            cs = r["cpu_share"][stage]
+            print(f"  {stage:>17}  {100 * share:6.1f} {1e3 * share * r['batch_s']:9.1f}  "
+                  f"{100 * cs:6.1f} {1e3 * cs * r['batch_cpu_s']:9.1f}")
+    return 0
+
+
 def _fmt_figure(value: object) -> str:
     return f"{value:,.4g}" if isinstance(value, (int, float)) else str(value)
 

@@ -167,6 +167,10 @@ def _cmd_derive(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from workbench.bench import run_bench
 
+    if args.profile:
+        from workbench.bench import run_profile
+
+        return run_profile(as_json=args.json, quick=args.quick)
     return run_bench(only=args.only, as_json=args.json, quick=args.quick)
 
 
@@ -352,6 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--only", default=None, help="comma-separated sections (e.g. planner)")
     b.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
+    b.add_argument("--profile", action="store_true",
+                   help="print each mission stage's share of a 400-mission batch (order 1 and 3) instead")
     b.set_defaults(func=_cmd_bench)
 
     s = sub.add_parser("serve", help="serve the browser workbench (the default command)")

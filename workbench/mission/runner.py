@@ -43,6 +43,7 @@ from workbench.mission.flight import (
     FlightLog,
 )
 from workbench.mission.metrics import END_COLLISION, END_DIVERGED, END_DOCKED, END_TIME_LIMIT, run_metrics, summarise
+from workbench.mission.profiling import StageTimer
 from workbench.planning import FollowerLimits
 from workbench.planning.planner import DockingPlanner, PlannerSettings
 from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
@@ -198,6 +199,7 @@ def run_missions(
     candidate_runs: int | None = None,
     progress: ProgressFn | None = None,
     parallel: bool | str = "auto",
+    timer: StageTimer | None = None,
 ) -> MissionBatch:
     """Simulate missions of ``scenario``, one per seed, batched.
 
@@ -215,6 +217,7 @@ def run_missions(
             every run are always kept.  Candidate paths are most of a record's memory.
         progress: Called with the simulated time fraction after each flown segment.
         parallel: Spread runs over cores (results are identical either way).
+        timer: Accumulate each stage's wall time here (`workbench bench --profile`).
     """
     seeds = np.atleast_1d(np.asarray([scenario.mission.seed] if seeds is None else seeds, dtype=np.int64))
     r_runs = int(seeds.shape[0])
@@ -231,6 +234,10 @@ def run_missions(
     est: Estimator = estimator if estimator is not None else est_d  # type: ignore[assignment]
     pln: Planner = planner if planner is not None else plan_d  # type: ignore[assignment]
     sel: Selector = selector if selector is not None else sel_d  # type: ignore[assignment]
+    assemble = _assemble
+    if timer is not None:  # proxies that time each stage call; nothing is wrapped without a timer
+        est, pln, sel, fb = timer.wrap(est, pln, sel, fb)
+        assemble = timer.timed("metrics", _assemble)
     order = int(getattr(pln, "order", 1))
     reset_error = scenario.planner.reset_error
     r_s = scenario.planner.r_s
@@ -313,7 +320,7 @@ def run_missions(
         if progress is not None:
             progress(min(step / total_steps, 1.0))
     fb.stop(np.flatnonzero(fb.active))
-    return _assemble(scenario, seeds, fb, records, commit_time, path_times, paths, particles)
+    return assemble(scenario, seeds, fb, records, commit_time, path_times, paths, particles)
 
 
 def _start_states(
