@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.estimation.hypotheses import HypothesisParams, ParticleEstimator
+from workbench.estimation.hypotheses import HypothesisParams, HypothesisSet, ParticleEstimator
 from workbench.estimation.hypotheses import hypothesis_set as top_hypotheses
 from workbench.estimation.observations import observation_times, observe, rng_states
 from workbench.estimation.paper_model import PaperModel, PaperModelParams
@@ -87,6 +87,9 @@ class SensorEstimator:
         self._sensor_alive = self.sensor_rng  # the alive runs' streams, advanced in place
         self._t_est = 0.0  # time the estimator's positions refer to, s
         self._t_seen = 0.0  # last sensor instant digested, s
+        # the set depends only on the estimator's state, which changes only when a period
+        # is digested (or runs are dropped): event re-plans in between reuse it
+        self._hs: HypothesisSet | None = None
 
     # -- what each kind supplies -------------------------------------------------------
     def _start(self, obs: np.ndarray, truth: np.ndarray) -> None:
@@ -107,6 +110,7 @@ class SensorEstimator:
         self.first_observation = obs
         self._truth = truth.copy()
         self._t_est = self._t_seen = float(t)
+        self._hs = None
         self._start(obs, truth)
 
     def observe_segment(self, log: "FlightLog", *, t_end: float, final_leader: np.ndarray) -> None:
@@ -130,6 +134,7 @@ class SensorEstimator:
         if times.size:
             self._t_seen = float(times[-1])
         self._truth = truth_end.copy()
+        self._hs = None
         self._digest(obs, t_last, t_end)
 
     def retire(self, active: np.ndarray) -> None:
@@ -144,6 +149,7 @@ class SensorEstimator:
         est = self._particles()
         if est is not None:
             est.keep_runs(keep)  # type: ignore[attr-defined]
+        self._hs = None
         # the sensor streams of the kept runs carry on where they were
         self.sensor_rng[self._alive] = self._sensor_alive
         self._alive = self._alive[keep]
@@ -151,16 +157,19 @@ class SensorEstimator:
 
     def hypotheses(self, t: float) -> Hypotheses:
         """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time)."""
-        est = self._particles()
-        assert est is not None
-        hs = top_hypotheses(est, self._hyp_params)
+        if self._hs is None:
+            est = self._particles()
+            assert est is not None
+            self._hs = top_hypotheses(est, self._hyp_params)
+        hs = self._hs
         dt = t - self._t_est
         alive = self._alive
         if alive.size == self.n_runs:
             pos = hs.positions + hs.velocities * dt
             ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
-            return Hypotheses(positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid,
-                              n_l=hs.n_l, ml=ml)
+            # copies: the cached set must not change whatever a selector does with its input
+            return Hypotheses(positions=pos, velocities=hs.velocities.copy(), weights=hs.weights.copy(),
+                              valid=hs.valid.copy(), n_l=hs.n_l.copy(), ml=ml)
         # ended runs get an empty set: the selector plans nothing for them
         n = hs.positions.shape[1]
         pos = np.zeros((self.n_runs, n, 3))
