@@ -266,3 +266,61 @@ def test_order3_beats_order1_over_20_paired_seeds() -> None:
     t3, t1 = dock_or_inf(o3), dock_or_inf(o1)
     assert sum(a < b for a, b in zip(t3, t1)) > 0.5 * len(seeds)
     assert float(np.median(t3)) < float(np.median(t1))
+
+
+
+@pytest.mark.parametrize("preset", ["default", None])
+def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset: str | None) -> None:
+    # the selector plans only the candidate rows; planning every slot with the planner
+    # directly gives the same candidates, costs and chosen paths, bit for bit
+    from workbench.estimation.adapter import Hypotheses
+    from workbench.mission.runner import planner_settings, selection_settings
+    from workbench.planning.planner import DockingPlanner
+    from workbench.selection.greedy import select_paths
+    from workbench.stages import SelectionInput, StartState
+
+    s = Scenario.load(preset) if preset else Scenario()
+    planner = DockingPlanner(planner_settings(s))
+    rng = np.random.default_rng(3)
+    r_runs, n = 6, 7
+    lead = np.asarray(s.leader.start) + rng.normal(scale=1.5, size=(r_runs, n, 3))
+    lvel = np.asarray(s.leader.velocity) + rng.normal(scale=0.3, size=(r_runs, n, 3))
+    n_l = np.array([7, 3, 1, 6, 7, 2])
+    valid = np.arange(n)[None, :] < n_l[:, None]
+    w = np.where(valid, rng.uniform(0.1, 1.0, size=(r_runs, n)), 0.0)
+    w /= w.sum(axis=1, keepdims=True)
+    fol = np.asarray(s.follower.start) + rng.normal(scale=2.0, size=(r_runs, 3))
+    fvel = rng.normal(scale=0.5, size=(r_runs, 3))
+    facc = rng.normal(scale=0.5, size=(r_runs, 3))
+    approach = rng.normal(size=(r_runs, 3))
+    approach /= np.linalg.norm(approach, axis=1, keepdims=True)
+    replan = np.array([True, True, False, True, False, True])
+    phase2 = np.array([False, False, False, False, False, True])
+    inp = SelectionInput(
+        t=2.0, start=StartState(position=fol, velocity=fvel, acceleration=facc, measured=np.ones(r_runs, bool)),
+        hypotheses=Hypotheses(positions=lead, velocities=lvel, weights=w, valid=valid, n_l=n_l,
+                              ml=np.concatenate([lead[:, 0], lvel[:, 0]], axis=1)),
+        approach=approach, committed=np.zeros(r_runs, bool), replan=replan, first=False, noisy_sample=None,
+        warm_start=np.full((r_runs, 2), np.nan), phase2_only=phase2 & replan, follower_position=fol,
+        follower_velocity=fvel, candidate_runs=4,
+    )
+    out = select_paths(inp, planner, selection_settings(s), docking_offset=np.asarray(s.planner.docking_offset))
+    rec = out.record
+    rep = lambda a: np.repeat(np.asarray(a, dtype=np.float64), n, axis=0)  # noqa: E731
+    full = planner.plan(rep(fol), rep(fvel), rep(facc), rec.leaders.reshape(-1, 3), rec.leader_velocities.reshape(-1, 3),
+                        approach=rep(approach), t0=2.0, warm_start=rep(inp.warm_start),
+                        phase2_only=np.repeat(inp.phase2_only, n))
+    cand = rec.candidate
+    assert cand[~replan].sum() == 0 and cand[replan].sum() > r_runs  # several candidates per run
+    assert rec.paths.shape == (4, n, full.packed.shape[1])  # candidate paths of the first 4 runs only
+    fp = full.packed.reshape(r_runs, n, -1)
+    np.testing.assert_array_equal(rec.paths[cand[:4]], fp[:4][cand[:4]])
+    assert not rec.paths[~cand[:4]].any()  # no candidate: an empty row
+    np.testing.assert_array_equal(rec.t_f[cand], full.t_f.reshape(r_runs, n)[cand])
+    np.testing.assert_array_equal(rec.cost_snap[cand], full.snap_l2.reshape(r_runs, n)[cand])
+    for r in range(r_runs):
+        if rec.selected[r] >= 0:
+            np.testing.assert_array_equal(out.paths[r], fp[r, rec.selected[r]])
+        else:
+            assert np.isnan(out.paths[r]).all()
+    assert (rec.selected[replan] >= 0).all() and (rec.selected[~replan] == -1).all()

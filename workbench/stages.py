@@ -66,6 +66,8 @@ class SelectionInput:
             the plan in force is in its final phase), (R,).
         follower_position: The measured follower position (for distances), m, (R, 3).
         follower_velocity: The measured follower velocity, m/s, (R, 3).
+        candidate_runs: The record needs the candidate paths of this many leading runs
+            only (the mission keeps no more); ``None``: of every run.
     """
 
     t: float
@@ -80,6 +82,7 @@ class SelectionInput:
     phase2_only: np.ndarray
     follower_position: np.ndarray
     follower_velocity: np.ndarray
+    candidate_runs: int | None = None
 
 
 @dataclass(frozen=True, eq=False)

@@ -280,6 +280,7 @@ def run_missions(
                 t=t, start=start, hypotheses=hyp, approach=approach, committed=committed, replan=replan, first=first,
                 noisy_sample=est.first_observation, warm_start=warm, phase2_only=phase2,
                 follower_position=fb.follower_state[:, :3].copy(), follower_velocity=fb.follower_state[:, 3:6].copy(),
+                candidate_runs=keep_candidates,
             ),
             pln,
         )

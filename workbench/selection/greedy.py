@@ -75,7 +75,9 @@ class ReplanRecord:
         cost_time: Its time term ``c·t_f``, (R, n) (0 where no candidate).
         feasible: Candidate breaks no follower limit, (R, n).
         t_f: Candidate docking times (relative to t), s, (R, n).
-        paths: Candidate paths, (R, n, PATH_SIZE).
+        paths: Candidate paths, (K, n, PATH_SIZE), for the K leading runs the mission
+            keeps them of (``SelectionInput.candidate_runs``; all R by default); rows that
+            are no candidate hold an empty (all-zero) path.
         selected: Index of the flown candidate, −1 when the run kept its old path, (R,).
         mode: ``MODE_*`` per run, (R,).
         all_infeasible: Every candidate broke a limit (the least costly was flown), (R,).
@@ -209,20 +211,39 @@ def select_paths(
         cand[single, 0] = active[single]
     cand[keep] = False
 
-    # one vectorised planner call for every candidate of every run
+    # one vectorised planner call for the candidates of every run (only those: between
+    # scheduled re-plans few runs re-plan, and padding slots and committed runs' other
+    # slots are no candidates); every planner plans each row on its own, so this is
+    # the same as planning every slot and masking
     st = inp.start
-    rep = lambda a: np.repeat(np.asarray(a, dtype=np.float64), n, axis=0)  # noqa: E731
-    appr: np.ndarray | str = inp.approach if isinstance(inp.approach, str) else rep(inp.approach)
-    plan = planner.plan(
-        rep(st.position), rep(st.velocity), rep(st.acceleration), cand_pos.reshape(-1, 3), cand_vel.reshape(-1, 3),
-        approach=appr, t0=inp.t, warm_start=rep(inp.warm_start),
-        phase2_only=np.repeat(inp.phase2_only, n),
-    )
-    valid = plan.valid.reshape(r_runs, n) & cand
-    feasible = plan.feasible.reshape(r_runs, n) & valid
-    snap_term = np.where(valid, plan.snap_l2.reshape(r_runs, n), 0.0)
-    time_term = np.where(valid, selection.c * plan.t_f.reshape(r_runs, n), 0.0)
-    jump = plan.start_speed_jump.reshape(r_runs, n)
+    flat = np.flatnonzero(cand.reshape(-1))
+    run_of = flat // n
+    take = lambda a: np.asarray(a, dtype=np.float64)[run_of]  # noqa: E731
+    valid = np.zeros(r_runs * n, dtype=bool)
+    feasible = np.zeros(r_runs * n, dtype=bool)
+    snap_l2 = np.zeros(r_runs * n)
+    t_f = np.zeros(r_runs * n)
+    jump = np.zeros(r_runs * n)
+    packed = np.zeros((0, PATH_SIZE))  # the planned rows' paths, in slot order
+    if flat.size:
+        appr: np.ndarray | str = inp.approach if isinstance(inp.approach, str) else take(inp.approach)
+        plan = planner.plan(
+            take(st.position), take(st.velocity), take(st.acceleration), cand_pos.reshape(-1, 3)[flat],
+            cand_vel.reshape(-1, 3)[flat], approach=appr, t0=inp.t, warm_start=take(inp.warm_start),
+            phase2_only=np.asarray(inp.phase2_only)[run_of],
+        )
+        assert plan.packed is not None
+        packed = plan.packed
+        valid[flat] = plan.valid
+        feasible[flat] = plan.feasible
+        snap_l2[flat] = plan.snap_l2
+        t_f[flat] = plan.t_f
+        jump[flat] = plan.start_speed_jump
+    valid = valid.reshape(r_runs, n) & cand
+    feasible = feasible.reshape(r_runs, n) & valid
+    snap_term = np.where(valid, snap_l2.reshape(r_runs, n), 0.0)
+    time_term = np.where(valid, selection.c * t_f.reshape(r_runs, n), 0.0)
+    jump = jump.reshape(r_runs, n)
     cost = np.where(valid, snap_term + time_term + selection.jump_weight * jump, np.inf)
     any_feasible = feasible.any(axis=1)
     all_infeasible = valid.any(axis=1) & ~any_feasible
@@ -232,14 +253,21 @@ def select_paths(
     chosen = np.argmin(scored, axis=1)
     has = np.isfinite(scored[np.arange(r_runs), chosen])
     selected = np.where(has, chosen, -1)
-    assert plan.packed is not None
-    paths_all = plan.packed.reshape(r_runs, n, PATH_SIZE)
+    # the planned rows in slot order; the chosen path of run r is planned row pos[r, chosen]
+    pos = np.cumsum(cand.reshape(-1)).reshape(r_runs, n) - 1
     new_paths = np.full((r_runs, PATH_SIZE), np.nan)
-    new_paths[has] = paths_all[np.arange(r_runs)[has], chosen[has]]
+    new_paths[has] = packed[pos[has, chosen[has]]]
+    # candidate paths for the runs the record keeps them of only: (R, n) paths a re-plan
+    # instant would be most of a batch's memory traffic
+    k_runs = r_runs if inp.candidate_runs is None else min(max(int(inp.candidate_runs), 0), r_runs)
+    paths_all = np.zeros((k_runs * n, PATH_SIZE))
+    kept = flat < k_runs * n
+    paths_all[flat[kept]] = packed[kept]
+    paths_all = paths_all.reshape(k_runs, n, PATH_SIZE)
     record = ReplanRecord(
         t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
-        candidate=cand, cost=cost, feasible=feasible, t_f=np.where(valid, plan.t_f.reshape(r_runs, n), 0.0),
+        candidate=cand, cost=cost, feasible=feasible, t_f=np.where(valid, t_f.reshape(r_runs, n), 0.0),
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
         cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
         phase2_only=inp.phase2_only.copy(), start_position=np.asarray(st.position, dtype=np.float64).copy(),
