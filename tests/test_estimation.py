@@ -390,6 +390,29 @@ def test_select_hypotheses_share_cap_and_merging() -> None:
     assert h2.positions[0, 1, 0] == pytest.approx(5.0 + tight[0, 70:, 0].mean())
 
 
+@pytest.mark.parametrize("resolution", [0.0, 0.3])
+def test_parallel_hypothesis_set_equals_serial_and_run_by_run(resolution: float) -> None:
+    # runs of different spread and particle count, so the threads' blocks differ in cost
+    rng = np.random.default_rng(7)
+    r, n = 37, 400
+    scale = rng.uniform(0.05, 3.0, size=(r, 1, 1))
+    parts = rng.normal(size=(r, n, 6)) * scale
+    w = rng.uniform(0.0, 1.0, size=(r, n)) ** 4
+    count = rng.integers(1, n + 1, size=r)
+    kw = dict(share=0.9, n_l_max=50, resolution=resolution, horizon=2.0)
+    serial = select_hypotheses(parts, w, count, parallel=False, **kw)
+    par = select_hypotheses(parts, w, count, parallel=True, **kw)
+    for name in ("positions", "velocities", "weights", "valid", "n_l", "ml_position", "ml_velocity"):
+        assert np.array_equal(getattr(serial, name), getattr(par, name)), name
+    assert len(set(serial.n_l.tolist())) > 3  # the runs really differ
+    for i in (0, 18, 36):
+        one = select_hypotheses(parts[i: i + 1], w[i: i + 1], count[i: i + 1], parallel=False, **kw)
+        assert np.array_equal(one.positions[0], par.positions[i])
+        assert np.array_equal(one.weights[0], par.weights[i])
+    with pytest.raises(ParameterError, match="parallel"):
+        select_hypotheses(parts, w, count, parallel="yes", **kw)  # type: ignore[arg-type]
+
+
 # --- random numbers -------------------------------------------------------------------------
 @njit(cache=True)
 def _advance(state: np.ndarray, n: int) -> None:

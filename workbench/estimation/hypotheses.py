@@ -41,11 +41,14 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numba import njit
+from numba import get_num_threads, njit, prange
 
 from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite
 
 __all__ = ["ParticleEstimator", "HypothesisParams", "HypothesisSet", "hypothesis_set", "select_hypotheses"]
+
+PARALLEL_MIN_RUNS = 16
+"""From this many runs on, the set is built on numba's threads (below, the start/stop cost wins)."""
 
 _CELL_LIMIT = (1 << 20) - 1  # cell indices are clamped to ±this (21 bits each in the key)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -150,16 +153,19 @@ def _cell_keys(p: np.ndarray, r: int, n: int, c: np.ndarray, inv_res: float, hor
 
 
 @njit(cache=True)
-def _hypotheses_kernel(
+def _hypotheses_block(
     p: np.ndarray, w: np.ndarray, count: np.ndarray, share: float, resolution: float, horizon: float,
     out_pos: np.ndarray, out_vel: np.ndarray, out_w: np.ndarray, out_valid: np.ndarray, out_n: np.ndarray,
+    r_begin: int, r_end: int,
 ) -> None:
-    """Merge particles into cells (if ``resolution > 0``), rank, and cut at ``share``.
+    """Merge particles into cells (if ``resolution > 0``), rank, and cut at ``share``, for runs ``[r_begin, r_end)``.
 
     Cell weights are accumulated for every cell, the means ``(L, V)`` only for the
-    ``n_L`` kept ones, in a second pass over the particles.
+    ``n_L`` kept ones, in a second pass over the particles.  The work arrays are
+    written before they are read for every run, so a run's result does not depend on
+    which runs shared the block.
     """
-    n_runs, _, cap = p.shape
+    _, _, cap = p.shape
     k_max = out_w.shape[1]
     size = 1
     while size < 2 * cap:
@@ -174,7 +180,7 @@ def _hypotheses_kernel(
     top_i = np.empty(k_max, dtype=np.int64)
     keys = np.empty(cap, dtype=np.int64)
     c = np.zeros(3)
-    for r in range(n_runs):
+    for r in range(r_begin, r_end):
         n = count[r]
         total = 0.0
         for i in range(n):
@@ -282,6 +288,45 @@ def _hypotheses_kernel(
         out_n[r] = n_l
 
 
+@njit(cache=True)
+def _hypotheses_kernel(
+    p: np.ndarray, w: np.ndarray, count: np.ndarray, share: float, resolution: float, horizon: float,
+    out_pos: np.ndarray, out_vel: np.ndarray, out_w: np.ndarray, out_valid: np.ndarray, out_n: np.ndarray,
+) -> None:
+    """Every run, one after the other (see `_hypotheses_block`)."""
+    _hypotheses_block(p, w, count, share, resolution, horizon, out_pos, out_vel, out_w, out_valid, out_n,
+                      0, p.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def _hypotheses_kernel_parallel(
+    p: np.ndarray, w: np.ndarray, count: np.ndarray, share: float, resolution: float, horizon: float,
+    out_pos: np.ndarray, out_vel: np.ndarray, out_w: np.ndarray, out_valid: np.ndarray, out_n: np.ndarray,
+    n_blocks: int,
+) -> None:
+    """The runs in ``n_blocks`` contiguous blocks on numba's threads: the same per-run code
+    as `_hypotheses_kernel`, and runs are independent, so the results are bit-identical."""
+    n_runs = p.shape[0]
+    for b in prange(n_blocks):
+        _hypotheses_block(p, w, count, share, resolution, horizon, out_pos, out_vel, out_w, out_valid, out_n,
+                          b * n_runs // n_blocks, (b + 1) * n_runs // n_blocks)
+
+
+def _run_kernel(
+    soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, share: float, resolution: float, horizon: float,
+    outs: tuple[np.ndarray, ...], *, parallel: bool | str = "auto",
+) -> None:
+    """`_hypotheses_kernel` or, for batches of `PARALLEL_MIN_RUNS` runs or more, its threaded twin."""
+    n_runs = soa.shape[0]
+    par = n_runs >= PARALLEL_MIN_RUNS if parallel == "auto" else bool(parallel)
+    if par and n_runs > 1:
+        # a few blocks per thread even out runs of different cost
+        blocks = min(n_runs, 4 * get_num_threads())
+        _hypotheses_kernel_parallel(soa, w, cnt, share, resolution, horizon, *outs, blocks)
+    else:
+        _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, *outs)
+
+
 def select_hypotheses(
     particles: np.ndarray,
     weights: np.ndarray,
@@ -292,6 +337,7 @@ def select_hypotheses(
     n_l_max: int = 50,
     resolution: float = 0.0,
     horizon: float = 2.0,
+    parallel: bool | str = "auto",
 ) -> HypothesisSet:
     """Build 𝕃 from any weighted particle set.
 
@@ -304,6 +350,8 @@ def select_hypotheses(
         n_l_max: Cap on ``n_L``.
         resolution: Merging cell size, m (0 = one hypothesis per particle).
         horizon: Look-ahead of the merging cells, s.
+        parallel: Spread runs over numba's threads (``"auto"``: from 16 runs on);
+            the results are identical either way.
 
     Returns:
         The `HypothesisSet`.
@@ -328,11 +376,13 @@ def select_hypotheses(
     ml = np.asarray(ml, dtype=np.float64)
     if ml.shape != (n_runs, 6):
         raise ParameterError("ml", ml.shape, f"shape ({n_runs}, 6)")
-    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(resolution), prm.horizon)
+    if parallel not in ("auto", True, False):
+        raise ParameterError("parallel", parallel, "'auto', True or False")
+    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(resolution), prm.horizon, parallel=parallel)
 
 
 def _select(soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, ml: np.ndarray, share: float, n_l_max: int,
-            resolution: float, horizon: float) -> HypothesisSet:
+            resolution: float, horizon: float, *, parallel: bool | str = "auto") -> HypothesisSet:
     """Run the kernel on checked inputs: particles ``(R, 6, N)``, weights ``(R, N)``."""
     n_runs = soa.shape[0]
     pos = np.empty((n_runs, n_l_max, 3))
@@ -340,19 +390,23 @@ def _select(soa: np.ndarray, w: np.ndarray, cnt: np.ndarray, ml: np.ndarray, sha
     wout = np.empty((n_runs, n_l_max))
     valid = np.empty((n_runs, n_l_max), dtype=np.bool_)
     n_l = np.empty(n_runs, dtype=np.int64)
-    _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, pos, vel, wout, valid, n_l)
+    _run_kernel(soa, w, cnt, share, resolution, horizon, (pos, vel, wout, valid, n_l), parallel=parallel)
     return HypothesisSet(pos, vel, wout, valid, n_l, ml[:, :3].copy(), ml[:, 3:].copy())
 
 
-def hypothesis_set(estimator: ParticleEstimator, params: HypothesisParams | None = None) -> HypothesisSet:
+def hypothesis_set(
+    estimator: ParticleEstimator, params: HypothesisParams | None = None, *, parallel: bool | str = "auto"
+) -> HypothesisSet:
     """𝕃 of a `ParticleFilter` or `PaperModel` (see the module docstring for the ranking).
 
     Args:
         estimator: The estimator, after `initialise`.
         params: Settings; ``None`` = defaults.
+        parallel: Spread runs over numba's threads (``"auto"``: from 16 runs on); the
+            results are identical either way.
     """
     prm = HypothesisParams() if params is None else params
     res = estimator.default_resolution if prm.resolution is None else prm.resolution
     # the estimators hand over their internal arrays: no copies, no checks
     soa, w, cnt, ml = estimator.hypothesis_inputs()
-    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(res), prm.horizon)
+    return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(res), prm.horizon, parallel=parallel)
