@@ -54,7 +54,8 @@ class SelectionInput:
     Attributes:
         t: Re-plan time, s.
         start: Start state of the new plans.
-        hypotheses: The set 𝕃 at ``t`` (positions, velocities, weights, valid, n_l, ml).
+        hypotheses: The set 𝕃 at ``t`` (positions, velocities, weights, valid, n_l, ml);
+            read-only (the estimator may hand the same arrays to several instants).
         approach: Approach direction per run, (R, 3), or ``"behind"``.
         committed: Runs that committed already (greedy), (R,).
         replan: Runs that re-plan now; the others keep their path, (R,).

@@ -160,16 +160,18 @@ class SensorEstimator:
         if self._hs is None:
             est = self._particles()
             assert est is not None
-            self._hs = top_hypotheses(est, self._hyp_params)
+            hs = top_hypotheses(est, self._hyp_params)
+            for a in (hs.velocities, hs.weights, hs.valid, hs.n_l):
+                a.flags.writeable = False  # handed out as they are at every instant until the next digest
+            self._hs = hs
         hs = self._hs
         dt = t - self._t_est
         alive = self._alive
         if alive.size == self.n_runs:
             pos = hs.positions + hs.velocities * dt
             ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
-            # copies: the cached set must not change whatever a selector does with its input
-            return Hypotheses(positions=pos, velocities=hs.velocities.copy(), weights=hs.weights.copy(),
-                              valid=hs.valid.copy(), n_l=hs.n_l.copy(), ml=ml)
+            return Hypotheses(positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid,
+                              n_l=hs.n_l, ml=ml)
         # ended runs get an empty set: the selector plans nothing for them
         n = hs.positions.shape[1]
         pos = np.zeros((self.n_runs, n, 3))

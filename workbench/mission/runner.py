@@ -399,9 +399,13 @@ def _assemble(
     control_period = 1.0 / m.control_rate
     valid = log.valid
     lead_v = np.asarray(scenario.leader.velocity, dtype=np.float64)
+    # re-plans that produced a new path, per run (one pass over the records, not one per run)
+    n_new_all = np.zeros(fb.n_runs, dtype=np.int64)
+    for rec in records:
+        n_new_all += (rec.mode != MODE_KEPT) & (rec.selected >= 0)
     for r in range(fb.n_runs):
         rows = valid[r]
-        n_new = sum(1 for rec in records if rec.mode[r] != MODE_KEPT and rec.selected[r] >= 0)
+        n_new = int(n_new_all[r])
         batch.metrics.append(
             run_metrics(
                 time=log.time[r, rows], follower_p=log.follower_p[r, rows], follower_v=log.follower_v[r, rows],
