@@ -310,3 +310,18 @@ def test_achieved_acceleration_is_the_clamped_command() -> None:
     assert g_kin(2.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.3, PAR) == pytest.approx(
         force_setpoints(*g_kin_force(2.0, 1.0, -1.0, 0.0, 0.0, 0.0, PAR), 0.3)
     )
+
+
+def test_memoised_gain_is_the_fresh_solve_and_cannot_be_corrupted() -> None:
+    import scipy.linalg
+
+    from workbench.control.lqr import FREYJA_Q, FREYJA_R, double_integrator
+
+    q = np.diag([2.0, 1.0, 4.0, 0.1, 0.2, 0.3])
+    k = lqr_gain(0.01, q=q, r=FREYJA_R)
+    a, b = double_integrator(0.01)
+    p = scipy.linalg.solve_discrete_are(a, b, q, FREYJA_R)
+    np.testing.assert_array_equal(k, np.linalg.solve(FREYJA_R + b.T @ p @ b, b.T @ p @ a))
+    k[:] = 0.0  # the caller's copy only
+    np.testing.assert_array_equal(lqr_gain(0.01, q=q, r=FREYJA_R), np.linalg.solve(FREYJA_R + b.T @ p @ b, b.T @ p @ a))
+    assert not np.array_equal(lqr_gain(0.01, q=FREYJA_Q), lqr_gain(0.01, q=q))  # keyed on the weights

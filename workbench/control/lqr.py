@@ -22,6 +22,8 @@ actual control period, as SPEC §5 says; it tends to the continuous one as ``Δt
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg
 
@@ -81,9 +83,22 @@ def lqr_gain(
         r: Input weights (3, 3).
     """
     q, r = _check_weights(q, r)
+    dt = require_positive_finite("control_period", dt)
+    # every mission builds its flight backend with this gain: the Riccati solve (~6 ms)
+    # would be half of a short mission's budget, and its answer depends on the inputs only
+    return _lqr_gain(dt, q.tobytes(), r.tobytes()).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _lqr_gain(dt: float, q_bytes: bytes, r_bytes: bytes) -> np.ndarray:
+    """`lqr_gain` on checked inputs, memoised (the matrices as bytes, so they hash)."""
+    q = np.frombuffer(q_bytes, dtype=np.float64).reshape(6, 6)
+    r = np.frombuffer(r_bytes, dtype=np.float64).reshape(3, 3)
     a, b = double_integrator(dt)
     p = scipy.linalg.solve_discrete_are(a, b, q, r)
-    return np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    k = np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    k.flags.writeable = False
+    return k
 
 
 def continuous_lqr_gain(*, q: np.ndarray = FREYJA_Q, r: np.ndarray = FREYJA_R) -> np.ndarray:
