@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from workbench.errors import ParameterError
 from workbench.planning import PATH_SIZE
@@ -113,6 +114,73 @@ class ReplanRecord:
         """The record of run ``r`` alone (batch axis kept, length 1)."""
         s = slice(r, r + 1)
         return ReplanRecord(t=self.t, **{f.name: getattr(self, f.name)[s] for f in fields(self) if f.name != "t"})
+
+
+@njit(cache=True)
+def _score(
+    cand: np.ndarray, p_valid: np.ndarray, p_feasible: np.ndarray, p_snap: np.ndarray, p_t_f: np.ndarray,
+    p_jump: np.ndarray, c: float, jump_weight: float, drop_infeasible: bool,
+    valid: np.ndarray, feasible: np.ndarray, snap_term: np.ndarray, time_term: np.ndarray, cost: np.ndarray,
+    t_f: np.ndarray, selected: np.ndarray, row: np.ndarray, all_infeasible: np.ndarray,
+) -> None:
+    """Costs and the choice of every run from the planned candidates, in one pass.
+
+    The planned rows (``p_*``) are the candidate slots of ``cand`` (R, n) in row-major
+    order.  Per slot: ``COST = ‖snap‖₂ + c t_f + jump_weight · jump`` where the plan is
+    valid (inf elsewhere); per run the least costly feasible candidate (any candidate
+    when none is feasible and ``drop_infeasible``), the first of equal costs, as
+    ``numpy.argmin``; ``selected`` −1 where there is none, ``row`` its planned row.
+    """
+    r_runs, n = cand.shape
+    k = 0
+    for r in range(r_runs):
+        any_valid = False
+        any_feasible = False
+        for j in range(n):
+            v = False
+            f = False
+            snap = 0.0
+            tf = 0.0
+            jump = 0.0
+            if cand[r, j]:
+                v = p_valid[k]
+                f = p_feasible[k] and v
+                snap = p_snap[k]
+                tf = p_t_f[k]
+                jump = p_jump[k]
+                k += 1
+            valid[r, j] = v
+            feasible[r, j] = f
+            any_valid |= v
+            any_feasible |= f
+            if v:
+                snap_term[r, j] = snap
+                time_term[r, j] = c * tf
+                cost[r, j] = snap + c * tf + jump_weight * jump
+                t_f[r, j] = tf
+            else:
+                snap_term[r, j] = 0.0
+                time_term[r, j] = 0.0
+                cost[r, j] = np.inf
+                t_f[r, j] = 0.0
+        all_infeasible[r] = any_valid and not any_feasible
+        best = -1
+        best_cost = np.inf
+        for j in range(n):
+            x = cost[r, j] if (feasible[r, j] or not any_feasible or not drop_infeasible) else np.inf
+            # as numpy.argmin: the first minimum, and the first NaN beats any number
+            if best < 0 or x < best_cost or (x != x and best_cost == best_cost):
+                best, best_cost = j, x
+        selected[r] = best if best_cost < np.inf else -1
+    # the planned row of each run's choice (rows are numbered in slot order)
+    k = 0
+    for r in range(r_runs):
+        row[r] = -1
+        for j in range(n):
+            if cand[r, j]:
+                if j == selected[r]:
+                    row[r] = k
+                k += 1
 
 
 class StrategySelector:
@@ -219,13 +287,11 @@ def select_paths(
     flat = np.flatnonzero(cand.reshape(-1))
     run_of = flat // n
     take = lambda a: np.asarray(a, dtype=np.float64)[run_of]  # noqa: E731
-    valid = np.zeros(r_runs * n, dtype=bool)
-    feasible = np.zeros(r_runs * n, dtype=bool)
-    snap_l2 = np.zeros(r_runs * n)
-    t_f = np.zeros(r_runs * n)
-    jump = np.zeros(r_runs * n)
+    m = flat.size
+    p_valid = p_feasible = np.zeros(m, dtype=bool)
+    p_snap = p_t_f = p_jump = np.zeros(m)
     packed = np.zeros((0, PATH_SIZE))  # the planned rows' paths, in slot order
-    if flat.size:
+    if m:
         appr: np.ndarray | str = inp.approach if isinstance(inp.approach, str) else take(inp.approach)
         plan = planner.plan(
             take(st.position), take(st.velocity), take(st.acceleration), cand_pos.reshape(-1, 3)[flat],
@@ -234,29 +300,20 @@ def select_paths(
         )
         assert plan.packed is not None
         packed = plan.packed
-        valid[flat] = plan.valid
-        feasible[flat] = plan.feasible
-        snap_l2[flat] = plan.snap_l2
-        t_f[flat] = plan.t_f
-        jump[flat] = plan.start_speed_jump
-    valid = valid.reshape(r_runs, n) & cand
-    feasible = feasible.reshape(r_runs, n) & valid
-    snap_term = np.where(valid, snap_l2.reshape(r_runs, n), 0.0)
-    time_term = np.where(valid, selection.c * t_f.reshape(r_runs, n), 0.0)
-    jump = jump.reshape(r_runs, n)
-    cost = np.where(valid, snap_term + time_term + selection.jump_weight * jump, np.inf)
-    any_feasible = feasible.any(axis=1)
-    all_infeasible = valid.any(axis=1) & ~any_feasible
-    scored = cost
-    if selection.drop_infeasible:
-        scored = np.where(feasible | ~any_feasible[:, None], cost, np.inf)
-    chosen = np.argmin(scored, axis=1)
-    has = np.isfinite(scored[np.arange(r_runs), chosen])
-    selected = np.where(has, chosen, -1)
-    # the planned rows in slot order; the chosen path of run r is planned row pos[r, chosen]
-    pos = np.cumsum(cand.reshape(-1)).reshape(r_runs, n) - 1
+        p_valid, p_feasible = np.asarray(plan.valid, dtype=bool), np.asarray(plan.feasible, dtype=bool)
+        p_snap, p_t_f, p_jump = (np.asarray(a, dtype=np.float64) for a in (plan.snap_l2, plan.t_f, plan.start_speed_jump))
+    valid = np.empty((r_runs, n), dtype=bool)
+    feasible = np.empty((r_runs, n), dtype=bool)
+    snap_term, time_term, cost, t_f = (np.empty((r_runs, n)) for _ in range(4))
+    selected = np.empty(r_runs, dtype=np.int64)
+    row = np.empty(r_runs, dtype=np.int64)
+    all_infeasible = np.empty(r_runs, dtype=bool)
+    _score(cand, p_valid, p_feasible, p_snap, p_t_f, p_jump, float(selection.c), float(selection.jump_weight),
+           bool(selection.drop_infeasible), valid, feasible, snap_term, time_term, cost, t_f, selected, row,
+           all_infeasible)
+    has = selected >= 0
     new_paths = np.full((r_runs, PATH_SIZE), np.nan)
-    new_paths[has] = packed[pos[has, chosen[has]]]
+    new_paths[has] = packed[row[has]]
     # candidate paths for the runs the record keeps them of only: (R, n) paths a re-plan
     # instant would be most of a batch's memory traffic
     k_runs = r_runs if inp.candidate_runs is None else min(max(int(inp.candidate_runs), 0), r_runs)
@@ -267,7 +324,7 @@ def select_paths(
     record = ReplanRecord(
         t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
-        candidate=cand, cost=cost, feasible=feasible, t_f=np.where(valid, t_f.reshape(r_runs, n), 0.0),
+        candidate=cand, cost=cost, feasible=feasible, t_f=t_f,
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
         cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
         phase2_only=inp.phase2_only.copy(), start_position=np.asarray(st.position, dtype=np.float64).copy(),
