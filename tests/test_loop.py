@@ -307,9 +307,9 @@ def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset:
     out = select_paths(inp, planner, selection_settings(s), docking_offset=np.asarray(s.planner.docking_offset))
     rec = out.record
     rep = lambda a: np.repeat(np.asarray(a, dtype=np.float64), n, axis=0)  # noqa: E731
-    full = planner.plan(rep(fol), rep(fvel), rep(facc), rec.leaders.reshape(-1, 3), rec.leader_velocities.reshape(-1, 3),
-                        approach=rep(approach), t0=2.0, warm_start=rep(inp.warm_start),
-                        phase2_only=np.repeat(inp.phase2_only, n))
+    full = planner.plan(rep(fol), rep(fvel), rep(facc), rec.leaders.reshape(-1, 3),
+                        rec.leader_velocities.reshape(-1, 3), approach=rep(approach), t0=2.0,
+                        warm_start=rep(inp.warm_start), phase2_only=np.repeat(inp.phase2_only, n))
     cand = rec.candidate
     assert cand[~replan].sum() == 0 and cand[replan].sum() > r_runs  # several candidates per run
     assert rec.paths.shape == (4, n, full.packed.shape[1])  # candidate paths of the first 4 runs only

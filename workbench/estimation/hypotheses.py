@@ -318,13 +318,14 @@ def _run_kernel(
 ) -> None:
     """`_hypotheses_kernel` or, for batches of `PARALLEL_MIN_RUNS` runs or more, its threaded twin."""
     n_runs = soa.shape[0]
+    pos, vel, wout, valid, n_l = outs
     par = n_runs >= PARALLEL_MIN_RUNS if parallel == "auto" else bool(parallel)
     if par and n_runs > 1:
         # a few blocks per thread even out runs of different cost
         blocks = min(n_runs, 4 * get_num_threads())
-        _hypotheses_kernel_parallel(soa, w, cnt, share, resolution, horizon, *outs, blocks)
+        _hypotheses_kernel_parallel(soa, w, cnt, share, resolution, horizon, pos, vel, wout, valid, n_l, blocks)
     else:
-        _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, *outs)
+        _hypotheses_kernel(soa, w, cnt, share, resolution, horizon, pos, vel, wout, valid, n_l)
 
 
 def select_hypotheses(

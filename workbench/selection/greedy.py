@@ -301,7 +301,9 @@ def select_paths(
         assert plan.packed is not None
         packed = plan.packed
         p_valid, p_feasible = np.asarray(plan.valid, dtype=bool), np.asarray(plan.feasible, dtype=bool)
-        p_snap, p_t_f, p_jump = (np.asarray(a, dtype=np.float64) for a in (plan.snap_l2, plan.t_f, plan.start_speed_jump))
+        p_snap, p_t_f, p_jump = (
+            np.asarray(a, dtype=np.float64) for a in (plan.snap_l2, plan.t_f, plan.start_speed_jump)
+        )
     valid = np.empty((r_runs, n), dtype=bool)
     feasible = np.empty((r_runs, n), dtype=bool)
     snap_term, time_term, cost, t_f = (np.empty((r_runs, n)) for _ in range(4))
