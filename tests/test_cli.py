@@ -99,3 +99,22 @@ def test_derive_prints_the_derivation() -> None:
     text = proc.stdout
     for needle in ("Euler-Lagrange", "Hamiltonian", "transversality", "t_i"):
         assert needle.lower() in text.lower()
+
+
+def test_bench_profile_reports_every_stage_share(capsys: pytest.CaptureFixture[str]) -> None:
+    from workbench.mission.profiling import STAGES
+
+    assert main(["bench", "--profile", "--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"order1", "order3"}
+    for r in out.values():
+        assert r["missions"] == 32 and r["batch_s"] > 0 and r["batch_cpu_s"] > 0
+        for key in ("share", "cpu_share"):
+            assert list(r[key]) == list(STAGES)
+            assert abs(sum(r[key].values()) - 1.0) < 1e-9
+            assert all(v >= 0.0 for v in r[key].values())
+        assert r["share"]["flight kernel"] > 0 and r["share"]["planning"] > 0
+    assert main(["bench", "--profile", "--quick"]) == 0
+    table = capsys.readouterr().out
+    assert "order1: 32 missions" in table and "order3: 32 missions" in table
+    assert all(stage in table for stage in STAGES)

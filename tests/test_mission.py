@@ -151,3 +151,28 @@ def test_stage_timer_changes_no_result_and_accounts_for_the_batch() -> None:
         assert timer.seconds[name] > 0.0, name
     assert sum(v for k, v in timer.seconds.items() if k != "other") <= timer.total
     assert all(v >= 0.0 for v in timer.cpu.values())
+
+
+@pytest.mark.slow
+def test_fresh_compiled_kernels_equal_cache_loaded_ones(tmp_path) -> None:
+    # a batch of 17 runs takes every threaded path (flight, filter, hypothesis set); the
+    # first process compiles into an empty cache, the second loads from it
+    import os
+    from pathlib import Path
+
+    code = (
+        "import json, numpy as np\n"
+        "from workbench.mission import run_missions\n"
+        "from workbench.scenario import Scenario\n"
+        "b = run_missions(Scenario().with_overrides(['mission.time_limit=8']), np.arange(17))\n"
+        "print(json.dumps(b.metrics))\n"
+        "import hashlib; print(hashlib.sha256(np.ascontiguousarray(b.log.data).tobytes()).hexdigest())\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    root = Path(__file__).resolve().parents[1]
+    runs = [subprocess.run([sys.executable, "-c", code], cwd=root, env=env, capture_output=True, text=True,
+                           timeout=1500) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr
+    assert any(tmp_path.rglob("*.nbi")), "the first process should have filled the empty cache"
+    assert runs[0].stdout == runs[1].stdout
