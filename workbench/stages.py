@@ -54,7 +54,8 @@ class SelectionInput:
     Attributes:
         t: Re-plan time, s.
         start: Start state of the new plans.
-        hypotheses: The set 𝕃 at ``t`` (positions, velocities, weights, valid, n_l, ml).
+        hypotheses: The set 𝕃 at ``t`` (positions, velocities, weights, valid, n_l, ml);
+            read-only (the estimator may hand the same arrays to several instants).
         approach: Approach direction per run, (R, 3), or ``"behind"``.
         committed: Runs that committed already (greedy), (R,).
         replan: Runs that re-plan now; the others keep their path, (R,).
@@ -66,6 +67,8 @@ class SelectionInput:
             the plan in force is in its final phase), (R,).
         follower_position: The measured follower position (for distances), m, (R, 3).
         follower_velocity: The measured follower velocity, m/s, (R, 3).
+        candidate_runs: The record needs the candidate paths of this many leading runs
+            only (the mission keeps no more); ``None``: of every run.
     """
 
     t: float
@@ -80,6 +83,7 @@ class SelectionInput:
     phase2_only: np.ndarray
     follower_position: np.ndarray
     follower_velocity: np.ndarray
+    candidate_runs: int | None = None
 
 
 @dataclass(frozen=True, eq=False)
