@@ -274,6 +274,7 @@ def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset:
     # the selector plans only the candidate rows; planning every slot with the planner
     # directly gives the same candidates, costs and chosen paths, bit for bit
     from workbench.estimation.adapter import Hypotheses
+    from workbench.mission.compact import compact_record
     from workbench.mission.runner import planner_settings, selection_settings
     from workbench.planning.planner import DockingPlanner
     from workbench.selection.greedy import select_paths
@@ -311,6 +312,7 @@ def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset:
                         rec.leader_velocities.reshape(-1, 3), approach=rep(approach), t0=2.0,
                         warm_start=rep(inp.warm_start), phase2_only=np.repeat(inp.phase2_only, n))
     cand = rec.candidate
+    assert full.packed is not None
     assert cand[~replan].sum() == 0 and cand[replan].sum() > r_runs  # several candidates per run
     assert rec.paths.shape == (4, n, full.packed.shape[1])  # candidate paths of the first 4 runs only
     fp = full.packed.reshape(r_runs, n, -1)
@@ -324,3 +326,25 @@ def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset:
         else:
             assert np.isnan(out.paths[r]).all()
     assert (rec.selected[replan] >= 0).all() and (rec.selected[~replan] == -1).all()
+    # the planner's figures the UI inspects, read by slot, are those of planning every slot;
+    # a slot that is no candidate reads as not planned, and no path is kept with them
+    for r in range(r_runs):
+        got = rec.candidate_plan(r)
+        assert got is not None and got.packed is None
+        c = cand[r]
+        for name in ("t_i", "t_f", "snap_l2", "start_speed_jump", "valid", "feasibility"):
+            np.testing.assert_array_equal(getattr(got, name)[c], getattr(full, name).reshape(r_runs, n)[r][c], name)
+        assert not got.valid[~c].any() and np.isnan(got.t_f[~c]).all()
+        one = rec.run(r).candidate_plan(0)
+        assert one is not None
+        np.testing.assert_array_equal(one.t_f, got.t_f)
+    # and they follow the candidates a stored record keeps
+    small = compact_record(rec, keep=2)
+    assert small.weights.shape == (r_runs, 2)
+    for r in range(r_runs):
+        got = small.candidate_plan(r)
+        assert got is not None
+        ok = small.candidate[r] & got.valid
+        assert ok.any() == bool(cand[r].any())
+        np.testing.assert_array_equal(got.t_f[ok], small.t_f[r][ok])
+        np.testing.assert_array_equal(got.snap_l2[ok], small.cost_snap[r][ok])

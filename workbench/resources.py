@@ -24,8 +24,9 @@ LOG_ROW_BYTES = 43 * 8
 """One flight-log row (43 float64 per control step)."""
 LOG_GROWTH = 3
 """The log buffer doubles as it fills: old and new buffer together hold up to 3× the rows."""
-CANDIDATE_BYTES = 8 * 11 + 2
-"""A stored candidate slot without its path: positions, velocities, weight, costs, t_f, flags."""
+CANDIDATE_BYTES = 8 * 11 + 2 + 8 * 17 + 2
+"""A stored candidate slot without its path: positions, velocities, weight, costs, t_f, flags,
+and the planner's figures for it (up to 17 numbers, status and feasibility; the UI reads them)."""
 PARTICLE_BYTES = 200
 """Particle-filter state, weights and resampling scratch per particle."""
 PLANNER_COPIES = 3

@@ -22,7 +22,6 @@ RECORD_CANDIDATES = 64
 """Candidates per run kept in a stored re-plan record (the UI draws at most these)."""
 
 
-
 CANDIDATE_FIELDS = ("leaders", "leader_velocities", "weights", "candidate", "cost", "feasible", "t_f", "paths",
                     "cost_snap", "cost_time")
 """Record fields with a candidate axis, (R, n, ...); every other array is per run and copied whole."""
@@ -60,9 +59,10 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
         updates[f.name] = value
     plan = getattr(record, "plan", None)
     if plan is not None and cols is not None:
-        # the flat planner output follows the kept slots (run r's slots at r·n …)
-        runs = np.arange(cols.shape[0])[:, None]
-        updates["plan"] = plan.take((runs * n + cols).ravel())
+        # the planner's figures follow the kept candidates (one row per candidate slot, in
+        # row-major order, before and after)
+        rows = np.take_along_axis(record.plan_rows(), cols, axis=1)
+        updates["plan"] = plan.take(rows[rows >= 0])
     if cols is not None:
         selected = updates["selected"]
         assert isinstance(selected, np.ndarray)

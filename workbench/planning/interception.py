@@ -461,16 +461,36 @@ class InterceptionPlan:
         values, _ = evaluate_paths(self._require_paths(), tt, relative=True, n_deriv=order + 1)
         return values[:, :, order]
 
-    def take(self, index: np.ndarray | int) -> "InterceptionPlan":
-        """A plan holding only the hypotheses at ``index``."""
+    def take(self, index: np.ndarray | int, *, paths: bool = True, missing: bool = False) -> "InterceptionPlan":
+        """A plan holding only the hypotheses at ``index``.
+
+        Args:
+            index: Hypothesis indices.
+            paths: Keep the paths (else ``packed`` is None: the figures alone are much smaller).
+            missing: An index below 0 stands for a slot with no plan: status invalid, NaN
+                figures, no limit flag, an all-zero path.
+        """
         idx = np.atleast_1d(np.asarray(index))
         return InterceptionPlan(
             t0=self.t0,
-            summary=self.summary[idx],
-            status=self.status[idx],
-            feasibility=self.feasibility[idx],
-            packed=None if self.packed is None else self.packed[idx],
+            summary=take_rows(self.summary, idx, missing=missing, fill=np.nan),
+            status=take_rows(self.status, idx, missing=missing, fill=STATUS_INVALID),
+            feasibility=take_rows(self.feasibility, idx, missing=missing, fill=FEASIBLE),
+            packed=None if self.packed is None or not paths else take_rows(self.packed, idx, missing=missing, fill=0.0),
         )
+
+
+def take_rows(a: np.ndarray, idx: np.ndarray, *, missing: bool, fill: float) -> np.ndarray:
+    """``a[idx]`` (a copy); with ``missing``, rows for indices below 0 hold ``fill`` instead."""
+    if not missing:
+        return a[idx]
+    gone = idx < 0
+    if not gone.any():
+        return a[idx]
+    out = np.empty((idx.shape[0],) + a.shape[1:], dtype=a.dtype)
+    out[~gone] = a[idx[~gone]]
+    out[gone] = fill
+    return out
 
 
 def validate_weights(*, w1: float, w2: float, r_s: float, q: float) -> tuple[float, float, float, float]:

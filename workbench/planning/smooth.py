@@ -99,6 +99,7 @@ from workbench.planning.interception import (
     _as_batch3,
     _as_vec3,
     _follower_rows,
+    take_rows,
     validate_weights,
 )
 from workbench.planning.reference import (
@@ -2508,16 +2509,16 @@ class SmoothPlan:
         values, _ = evaluate_paths(self._require_paths(), tt, relative=True, n_deriv=order + 1)
         return values[:, :, order]
 
-    def take(self, index: np.ndarray | int) -> "SmoothPlan":
-        """A plan holding only the hypotheses at ``index``."""
+    def take(self, index: np.ndarray | int, *, paths: bool = True, missing: bool = False) -> "SmoothPlan":
+        """A plan holding only the hypotheses at ``index`` (options as `InterceptionPlan.take`)."""
         idx = np.atleast_1d(np.asarray(index))
         return SmoothPlan(
             order=self.order,
             t0=self.t0,
-            summary=self.summary[idx],
-            status=self.status[idx],
-            feasibility=self.feasibility[idx],
-            packed=None if self.packed is None else self.packed[idx],
+            summary=take_rows(self.summary, idx, missing=missing, fill=np.nan),
+            status=take_rows(self.status, idx, missing=missing, fill=STATUS_INVALID),
+            feasibility=take_rows(self.feasibility, idx, missing=missing, fill=FEASIBLE),
+            packed=None if self.packed is None or not paths else take_rows(self.packed, idx, missing=missing, fill=0.0),
         )
 
 

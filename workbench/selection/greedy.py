@@ -35,6 +35,7 @@ MODE_MMSE = 5
 MODE_NAMES = ("none", "greedy", "committed", "naive", "kept", "mmse")
 STRATEGIES = ("greedy", "naive", "mmse", "no-replan")
 
+
 @dataclass(frozen=True)
 class SelectionSettings:
     """How a path is chosen among candidates (docs/method.md#choosing-among-hypotheses).
@@ -87,9 +88,10 @@ class ReplanRecord:
         start_measured: The new plan started from the measured state (not the reference), (R,).
         phase2_only: The new plans flew the final phase alone, (R,).
         start_position, start_velocity: Where the new plans started, m and m/s, (R, 3).
-        plan: The planner's output for every slot of every run, flat (R·n,): snap,
-            feasibility outcome, phase times, start jump… (see `candidate_plan`); None
-            when the record was compacted.
+        plan: The planner's figures for every candidate of every run, without the paths
+            (those are in ``paths``): snap, feasibility outcome, phase times, start jump…
+            One row per candidate slot, in row-major slot order (`plan_rows`); read them by
+            slot with `candidate_plan`.  None when nothing was planned.
     """
 
     t: float
@@ -114,18 +116,32 @@ class ReplanRecord:
     start_velocity: np.ndarray
     plan: PlanBatch | None = None
 
+    def plan_rows(self) -> np.ndarray:
+        """The row of `plan` each slot's figures are in, (R, n) int64; −1 where no candidate."""
+        cand = np.asarray(self.candidate, dtype=bool)
+        rows = np.full(cand.shape, -1, dtype=np.int64)
+        rows[cand] = np.arange(int(np.count_nonzero(cand)))
+        return rows
+
     def candidate_plan(self, r: int) -> PlanBatch | None:
-        """The planner's output for run ``r``'s n slots (index as ``leaders[r]``), or None."""
+        """The planner's figures for run ``r``'s n slots (index as ``leaders[r]``), or None.
+
+        A slot that holds no candidate was not planned: it reads as an invalid plan with
+        NaN figures.
+        """
         if self.plan is None:
             return None
-        n = self.candidate.shape[1]
-        return self.plan.take(np.arange(r * n, (r + 1) * n))  # type: ignore[attr-defined]
+        return self.plan.take(self.plan_rows()[r], missing=True)  # type: ignore[attr-defined]
 
     def run(self, r: int) -> "ReplanRecord":
         """The record of run ``r`` alone (batch axis kept, length 1)."""
         s = slice(r, r + 1)
         sliced = {f.name: getattr(self, f.name)[s] for f in fields(self) if f.name not in ("t", "plan")}
-        return ReplanRecord(t=self.t, plan=self.candidate_plan(r), **sliced)
+        plan = None
+        if self.plan is not None:
+            rows = self.plan_rows()[r]
+            plan = self.plan.take(rows[rows >= 0])  # type: ignore[attr-defined]
+        return ReplanRecord(t=self.t, plan=plan, **sliced)
 
 
 @njit(cache=True)
@@ -303,6 +319,7 @@ def select_paths(
     p_valid = p_feasible = np.zeros(m, dtype=bool)
     p_snap = p_t_f = p_jump = np.zeros(m)
     packed = np.zeros((0, PATH_SIZE))  # the planned rows' paths, in slot order
+    plan: PlanBatch | None = None
     if m:
         appr: np.ndarray | str = inp.approach if isinstance(inp.approach, str) else take(inp.approach)
         plan = planner.plan(
@@ -335,6 +352,9 @@ def select_paths(
     kept = flat < k_runs * n
     paths_all[flat[kept]] = packed[kept]
     paths_all = paths_all.reshape(k_runs, n, PATH_SIZE)
+    # the planner's figures of every candidate (the UI's inspection reads them), without the
+    # paths: (R·n) paths would again be most of the record
+    figures = None if plan is None else plan.take(np.arange(m), paths=False)  # type: ignore[attr-defined]
     record = ReplanRecord(
         t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
@@ -342,6 +362,6 @@ def select_paths(
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
         cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
         phase2_only=inp.phase2_only.copy(), start_position=np.asarray(st.position, dtype=np.float64).copy(),
-        start_velocity=np.asarray(st.velocity, dtype=np.float64).copy(), plan=plan,
+        start_velocity=np.asarray(st.velocity, dtype=np.float64).copy(), plan=figures,
     )
     return Selection(paths=new_paths, committed=committed, record=record)
