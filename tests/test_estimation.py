@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -399,7 +400,7 @@ def test_parallel_hypothesis_set_equals_serial_and_run_by_run(resolution: float)
     parts = rng.normal(size=(r, n, 6)) * scale
     w = rng.uniform(0.0, 1.0, size=(r, n)) ** 4
     count = rng.integers(1, n + 1, size=r)
-    kw = dict(share=0.9, n_l_max=50, resolution=resolution, horizon=2.0)
+    kw: dict[str, Any] = dict(share=0.9, n_l_max=50, resolution=resolution, horizon=2.0)
     serial = select_hypotheses(parts, w, count, parallel=False, **kw)
     par = select_hypotheses(parts, w, count, parallel=True, **kw)
     for name in ("positions", "velocities", "weights", "valid", "n_l", "ml_position", "ml_velocity"):
@@ -410,7 +411,7 @@ def test_parallel_hypothesis_set_equals_serial_and_run_by_run(resolution: float)
         assert np.array_equal(one.positions[0], par.positions[i])
         assert np.array_equal(one.weights[0], par.weights[i])
     with pytest.raises(ParameterError, match="parallel"):
-        select_hypotheses(parts, w, count, parallel="yes", **kw)  # type: ignore[arg-type]
+        select_hypotheses(parts, w, count, parallel="yes", **kw)
 
 
 # --- random numbers -------------------------------------------------------------------------
