@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -119,3 +121,59 @@ def test_bench_profile_reports_every_stage_share(capsys: pytest.CaptureFixture[s
     table = capsys.readouterr().out
     assert "order1: 32 missions" in table and "order3: 32 missions" in table
     assert all(stage in table for stage in STAGES)
+
+
+# --- OpenMP's wait policy: the workbench's own processes only ----------------------------------------
+
+_ROOT = str(Path(__file__).resolve().parent.parent)
+# run the command line exactly as ``python -m workbench.cli plan …`` does, then show the variable
+_AS_PROGRAM = (
+    "import os, runpy, sys\n"
+    f"sys.argv = ['workbench', *{GOOD!r}]\n"
+    "try:\n"
+    "    runpy.run_module('workbench.cli', run_name='__main__')\n"
+    "except SystemExit as stop:\n"
+    "    assert not stop.code, stop.code\n"
+    "print(os.environ.get('OMP_WAIT_POLICY'))\n"
+)
+
+
+def _python(code: str, **extra: str) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | extra
+    proc = subprocess.run([sys.executable, "-c", code], cwd=_ROOT, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc.stdout.strip().splitlines()[-1]
+
+
+def test_importing_workbench_leaves_the_environment_alone() -> None:
+    code = ("import os; before = dict(os.environ)\n"
+            "import workbench, workbench.cli, workbench.mission, workbench.sweep, workbench.bench\n"
+            "print(dict(os.environ) == before, os.environ.get('OMP_WAIT_POLICY'))")
+    assert _python(code) == "True None"
+
+
+def test_the_command_asks_openmp_for_passive_waiting_unless_the_user_chose() -> None:
+    assert _python(_AS_PROGRAM) == "PASSIVE"
+    assert _python(_AS_PROGRAM, OMP_WAIT_POLICY="ACTIVE") == "ACTIVE"
+
+
+def test_calling_main_from_python_leaves_the_environment_alone(monkeypatch: pytest.MonkeyPatch,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    assert main(GOOD) == 0  # the caller's process, not the workbench's
+    assert "OMP_WAIT_POLICY" not in os.environ
+
+
+def test_embedded_cluster_workers_wait_passively(monkeypatch: pytest.MonkeyPatch) -> None:
+    from distributed import Client
+
+    from workbench._threads import with_wait_policy
+    from workbench.local_cluster import local_cluster
+
+    assert with_wait_policy({"OMP_WAIT_POLICY": "ACTIVE", "X": "1"}) == {"OMP_WAIT_POLICY": "ACTIVE", "X": "1"}
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    with local_cluster(1) as address, Client(address, set_as_default=False) as client:
+        seen = client.run(lambda: __import__("os").environ.get("OMP_WAIT_POLICY"))
+    assert list(seen.values()) == ["PASSIVE"]
+    assert "OMP_WAIT_POLICY" not in os.environ  # starting them changed nothing here

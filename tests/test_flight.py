@@ -494,18 +494,3 @@ def test_replanned_docking_against_drag_needs_the_observer() -> None:
     blind = _docking_with_replanning(BLIND, f0, fv, v)
     assert (blind.status == STATUS_DOCKED).sum() <= 2
     assert np.median(blind.min_distance) > 1.0
-
-
-def test_importing_workbench_asks_openmp_for_passive_waiting_unless_set() -> None:
-    import os
-    import subprocess
-    import sys
-
-    code = "import os, workbench; print(os.environ['OMP_WAIT_POLICY'])"
-    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "PASSIVE"
-    env["OMP_WAIT_POLICY"] = "ACTIVE"
-    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "ACTIVE"

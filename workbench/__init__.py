@@ -5,7 +5,7 @@ The core (planning, estimation, selection, control, dynamics, mission) is headle
 world frame ENU with z up.
 """
 
-from workbench import _numba_cache, _threads
+from workbench import _numba_cache
 
 __version__ = "0.1.0"
 
@@ -15,5 +15,3 @@ GRAVITY = 9.81
 # Before any kernel is decorated: numba's cache for the package's kernels is stamped with a
 # digest of all of its sources, so an edit anywhere recompiles (nothing is deleted).
 _numba_cache.register()
-# before any parallel kernel runs: idle OpenMP workers sleep instead of spinning
-_threads.configure()
