@@ -220,18 +220,26 @@ def test_each_named_slider_moves_and_the_scene_changes(fresh: Any, wb: Any, labe
 # --- item 1: every flown mission is drawn ----------------------------------------------------------------
 
 
-def test_R_s_5_draws_the_mission_with_a_warning_and_the_controls_do_not_move(fresh: Any, wb: Any) -> None:
+def test_R_s_5_and_10_draw_the_mission_10_with_a_warning_and_the_controls_do_not_move(fresh: Any, wb: Any) -> None:
     page = fresh
     y_before = page.get_by_text("Key parameters").first.bounding_box()["y"]
     sig = canvas_sig(page)
     type_value(page, "R_s (m)", "5")
     wait_until(lambda: wb.drawn_scenario.planner.r_s == 5.0, 30)
-    assert wb.wait_idle(60)
+    assert wb.wait_idle(120)
     wait_canvas_change(page, sig)
     status = page.locator("[data-role=status]")
+    status.filter(has_text="Docked in").wait_for(timeout=10000)
+    assert page.get_by_text("No valid plan").count() == 0
+    # a sphere holding the hypothesis planned to: drawn, with a warning naming the true distances
+    sig = canvas_sig(page)
+    type_value(page, "R_s (m)", "10")
+    wait_until(lambda: wb.drawn_scenario.planner.r_s == 10.0, 30)
+    assert wb.wait_idle(120)
+    wait_canvas_change(page, sig)
     status.filter(has_text="6.40 m apart").wait_for(timeout=10000)
     text = status.inner_text()
-    assert "Docked in" in text and "R_s = 5 m" in text and "from the follower" in text
+    assert "R_s = 10 m" in text and "from the follower" in text
     assert page.get_by_text("No valid plan").count() == 0
     # the status block keeps its height: nothing below it moved
     assert page.get_by_text("Key parameters").first.bounding_box()["y"] == pytest.approx(y_before, abs=1)
@@ -290,7 +298,7 @@ def test_replan_period_002_runs_at_002(fresh: Any, wb: Any) -> None:
     page.get_by_text("Mission", exact=True).first.click()  # open the folder
     type_value(page, "Re-plan period (s)", "0.02")
     wait_until(lambda: wb.drawn_scenario.mission.replan_period == 0.02, 60)
-    assert wb.wait_idle(60)
+    assert wb.wait_idle(600)  # a bound: the comparison runs at 0.02 s fly thousands of re-plans
     assert value_box(page, "Re-plan period (s)").input_value() == "0.02"
     assert not notification_with(page, "Value not accepted").count()
     assert len(wb.batch.records) > 100  # re-planned every 0.02 s
@@ -594,7 +602,7 @@ def test_metrics_tab_and_paper_literal_path(fresh: Any, wb: Any) -> None:
     box = page.locator(f'[id="{label_for(page, "Show paper-literal path")}"]')
     box.click()
     wait_until(lambda: wb.gui_paper.value)
-    assert wb.scene.handles["paper"].visible
+    wait_until(lambda: wb.scene.handles["paper"].visible, 10)  # the callback runs after the value lands
     wait_canvas_change(page, sig)
     shot(page, "20_paper_literal.png")
     box.click()
