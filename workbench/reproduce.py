@@ -585,7 +585,7 @@ def reproduce(
             it, and so does a missing rotorpy, with a note in the report).
     """
     from workbench.errors import ParameterError
-    from workbench.figures import figure_corner_jump, figure_scene3d, figure_snap, figure_weights, figure_xy
+    from workbench.figures import figure_corner_jump, figure_scene3d, figure_snap_split, figure_weights, figure_xy
     from workbench.figures.paper import (
         figure_ideal_xy,
         figure_literal_cost,
@@ -640,7 +640,7 @@ def reproduce(
     say(6 / steps, "figures")
     literal_j = [c["j_literal"] for c in raw_l["cases"]]
     figs: dict[str, tuple[str, go.Figure]] = {
-        "fig8_snap": ("Fig 8 — |snap_xy| over one mission (seed 0)", figure_snap(b8["greedy"], [b8["naive"]])),
+        "fig8_snap": ("Fig 8 — |snap_xy| over one mission (seed 0)", figure_snap_split(b8["greedy"], [b8["naive"]])),
         "fig8_seeds": ("Fig 8 — aggregated snap per seed", figure_snap_seeds(
             raw8["flown"], seed_list, paper={"greedy": PAPER["fig8_snap_greedy"], "naive": PAPER["fig8_snap_naive"]})),
         "fig7_xy": ("Fig 7 — x(t), y(t) with and without re-planning (seed 0)",

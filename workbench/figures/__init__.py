@@ -4,8 +4,7 @@
 also usable alone:
 
 * `figure_xy` — x(t), y(t) with the re-plan instants (paper Fig 7)
-* `figure_snap` — |snap_xy| greedy vs naive (paper Fig 8), one axis
-* `figure_snap_split` — the same with reference and flown snap on their own rows
+* `figure_snap_split` — |snap_xy| greedy vs naive (paper Fig 8), reference and flown on their own rows
 * `figure_snap_paired` — greedy − naive aggregated snap over seeds, with its interval
 * `figure_speed_paths` — the five leader speeds of paper Fig 6 overlaid
 * `figure_relative` — distance to the docking point and relative speed
@@ -22,7 +21,7 @@ from typing import TYPE_CHECKING
 
 from workbench.figures import style as st
 from workbench.figures.compare import Comparisons, comparison_runs, figure_snap_paired, figure_snap_split
-from workbench.figures.mission_plots import figure_limits, figure_relative, figure_snap, figure_xy, run_series
+from workbench.figures.mission_plots import figure_limits, figure_relative, figure_xy, run_series
 from workbench.figures.paper import figure_speed_paths
 from workbench.figures.scene3d import figure_scene3d
 from workbench.figures.weights import corner_jump_study, figure_corner_jump, figure_weights
@@ -139,7 +138,6 @@ __all__ = [
     "figure_limits",
     "figure_relative",
     "figure_scene3d",
-    "figure_snap",
     "figure_weights",
     "figure_xy",
     "mission_figures",

@@ -15,7 +15,6 @@ import numpy as np
 from workbench import GRAVITY
 from workbench.figures import style as st
 from workbench.figures.paths import positions
-from workbench.mission.metrics import flown_snap_xy, reference_snap_xy
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -94,33 +93,6 @@ def figure_xy(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, r
                                    size=9, row=row, legend=first, group="P"))
     layout = st.stacked_layout(title="Position vs time with re-plan instants (paper Fig 7)",
                                ylabels=["x (m)", "y (m)"])
-    return st.figure(data, layout)
-
-
-def figure_snap(batch: "MissionBatch", others: Sequence["MissionBatch"] = (), *, run: int = 0) -> "go.Figure":
-    """|snap_xy| over time, flown (solid) and reference (dotted), per strategy (paper Fig 8).
-
-    The legend gives each strategy's aggregate (time-mean of |snap_xy|), the paper's
-    figure of merit, from the run's metrics.
-    """
-    data: list[dict[str, Any]] = []
-    seen: set[str] = set()
-    for b in (batch, *others):
-        name = _strategy(b)
-        if name in seen or name == "no-replan":
-            continue
-        seen.add(name)
-        s = run_series(b, run)
-        m = b.metrics[run]
-        color = st.STRATEGY.get(name, "#333333")
-        data.append(st.line(s["time"], flown_snap_xy(s["time"], s["follower_a"]),
-                            f"{name}, flown (mean {m['snap_xy_flown']:.3g} m/s⁴)", color, width=1.8))
-        if len(b.path_times[run]):
-            ref = reference_snap_xy(s["time"], b.path_times[run], b.paths[run])
-            data.append(st.line(s["time"], ref, f"{name}, reference (mean {m['snap_xy_reference']:.3g} m/s⁴)",
-                                color, width=1.4, dash="dot"))
-    layout = st.base_layout(title="Snap magnitude in xy, greedy vs naive selection (paper Fig 8)", height=440)
-    layout.update(xaxis=st.axis("t (s)"), yaxis=st.axis("|snap_xy| (m/s⁴)", type="log"))
     return st.figure(data, layout)
 
 
