@@ -220,7 +220,7 @@ def test_each_named_slider_moves_and_the_scene_changes(fresh: Any, wb: Any, labe
 # --- item 1: every flown mission is drawn ----------------------------------------------------------------
 
 
-def test_R_s_5_and_10_draw_the_mission_10_with_a_warning_and_the_controls_do_not_move(fresh: Any, wb: Any) -> None:
+def test_R_s_5_and_10_draw_the_mission_and_10_warns_without_moving_the_controls(fresh: Any, wb: Any) -> None:
     page = fresh
     y_before = page.get_by_text("Key parameters").first.bounding_box()["y"]
     sig = canvas_sig(page)
@@ -243,7 +243,7 @@ def test_R_s_5_and_10_draw_the_mission_10_with_a_warning_and_the_controls_do_not
     assert page.get_by_text("No valid plan").count() == 0
     # the status block keeps its height: nothing below it moved
     assert page.get_by_text("Key parameters").first.bounding_box()["y"] == pytest.approx(y_before, abs=1)
-    shot(page, "03_R_s_5_drawn_with_warning.png")
+    shot(page, "03_R_s_10_drawn_with_warning.png")
 
 
 # --- item 2: honest controls ----------------------------------------------------------------------------
