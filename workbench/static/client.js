@@ -26,6 +26,11 @@
   css.textContent = `
     /* the number box beside each slider: wide enough for an exact value */
     .mantine-NumberInput-root[style*="width: 3rem"] { width: 4.6rem !important; }
+    /* markdown tables (re-plans, metrics, inspection): columns apart, rows easy to follow */
+    table { font-size: 12px; }
+    table th, table td { padding: 1px 4px; }
+    table td { white-space: nowrap; }
+    table tbody tr:nth-child(even) { background: rgba(0, 0, 0, 0.035); }
     #wb-input-notice { position: fixed; left: 50%; bottom: 18px; transform: translateX(-50%); z-index: 10000;
       background: #fff4e5; color: #663c00; border: 1px solid #f0b35c; border-radius: 6px;
       padding: 8px 14px; font: 13px/1.4 sans-serif; box-shadow: 0 2px 10px rgba(0,0,0,.15); max-width: 460px; }
