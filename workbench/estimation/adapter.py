@@ -90,6 +90,8 @@ class SensorEstimator:
         # the set depends only on the estimator's state, which changes only when a period
         # is digested (or runs are dropped): event re-plans in between reuse it
         self._hs: HypothesisSet | None = None
+        # the set padded to every run of the batch (ended runs empty), once runs have ended
+        self._hs_padded: tuple[np.ndarray, ...] | None = None
 
     # -- what each kind supplies -------------------------------------------------------
     def _start(self, obs: np.ndarray, truth: np.ndarray) -> None:
@@ -164,6 +166,7 @@ class SensorEstimator:
             for a in (hs.velocities, hs.weights, hs.valid, hs.n_l):
                 a.flags.writeable = False  # handed out as they are at every instant until the next digest
             self._hs = hs
+            self._hs_padded = None
         hs = self._hs
         dt = t - self._t_est
         alive = self._alive
@@ -172,20 +175,23 @@ class SensorEstimator:
             ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
             return Hypotheses(positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid,
                               n_l=hs.n_l, ml=ml)
-        # ended runs get an empty set: the selector plans nothing for them
-        n = hs.positions.shape[1]
-        pos = np.zeros((self.n_runs, n, 3))
-        vel = np.zeros((self.n_runs, n, 3))
-        w = np.zeros((self.n_runs, n))
-        valid = np.zeros((self.n_runs, n), dtype=bool)
-        n_l = np.zeros(self.n_runs, dtype=np.int64)
-        ml = np.zeros((self.n_runs, 6))
-        pos[alive] = hs.positions + hs.velocities * dt
-        vel[alive] = hs.velocities
-        w[alive] = hs.weights
-        valid[alive] = hs.valid
-        n_l[alive] = hs.n_l
-        ml[alive] = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
+        # ended runs get an empty set (the selector plans nothing for them); the padded
+        # arrays change only with the set, so they are built once per set, not per instant
+        pad = self._hs_padded
+        if pad is None:
+            n = hs.positions.shape[1]
+            pad = (np.zeros((self.n_runs, n, 3)), np.zeros((self.n_runs, n, 3)), np.zeros((self.n_runs, n)),
+                   np.zeros((self.n_runs, n), dtype=bool), np.zeros(self.n_runs, dtype=np.int64),
+                   np.zeros((self.n_runs, 3)), np.zeros((self.n_runs, 3)))
+            for full, part in zip(pad, (hs.positions, hs.velocities, hs.weights, hs.valid, hs.n_l, hs.ml_position,
+                                        hs.ml_velocity)):
+                full[alive] = part
+                full.flags.writeable = False
+            self._hs_padded = pad
+        p0, vel, w, valid, n_l, ml_p, ml_v = pad
+        # an ended run's rows are 0 + 0·dt = 0, as they were when each instant padded its own
+        pos = p0 + vel * dt
+        ml = np.concatenate([ml_p + ml_v * dt, ml_v], axis=1)
         return Hypotheses(positions=pos, velocities=vel, weights=w, valid=valid, n_l=n_l, ml=ml)
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:

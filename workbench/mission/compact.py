@@ -27,7 +27,7 @@ CANDIDATE_FIELDS = ("leaders", "leader_velocities", "weights", "candidate", "cos
 """Record fields with a candidate axis, (R, n, ...); every other array is per run and copied whole."""
 
 
-def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> ReplanRecord:
+def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES, owned: bool = False) -> ReplanRecord:
     """``record`` with at most ``keep`` candidate slots per run, in its own memory.
 
     Slots keep their order; ``selected`` is renumbered to the kept slots.  A record
@@ -36,6 +36,10 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
     Args:
         record: A record from the selector, candidate arrays (R, n, ...).
         keep: Slots to keep per run (≥ 1).
+        owned: Every array of ``record`` is already its own (no view into, or array shared
+            with, anything else, as the built-in selector's records are): what is kept whole
+            is not copied again.  Copying ~2 MB per re-plan instant of a 400-run batch into
+            fresh memory was a tenth of the batch's serial time.
     """
     weights = np.asarray(record.weights)
     n = weights.shape[1] if weights.ndim == 2 else 0
@@ -46,6 +50,8 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
         has = np.flatnonzero(sel >= 0)
         score[has, sel[has]] = np.inf  # the flown candidate is always kept
         cols = np.sort(np.argpartition(-score, keep - 1, axis=1)[:, :keep], axis=1)
+    if owned and cols is None:
+        return record
     updates: dict[str, Any] = {}
     for f in fields(record):
         value = getattr(record, f.name)
@@ -54,7 +60,7 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES) -> Re
         if cols is not None and f.name in CANDIDATE_FIELDS and value.ndim >= 2 and value.shape[1] == n:
             rows = cols[: value.shape[0]]  # a field may hold only the leading runs
             value = np.take_along_axis(value, rows.reshape(rows.shape + (1,) * (value.ndim - 2)), axis=1)
-        else:
+        elif not owned:
             value = value.copy()
         updates[f.name] = value
     plan = getattr(record, "plan", None)

@@ -247,6 +247,8 @@ def run_missions(
     # estimate from the same reference state changes nothing; only an order-1 plan,
     # restarted from the measured state, gains from re-planning at its end
     replan_at_end = m.replan_at_end and order == 1
+    # a selector whose records own their arrays needs no defensive copy of them per instant
+    owned = getattr(sel, "records_own_memory", False) is True
 
     committed = np.zeros(r_runs, dtype=bool)
     commit_time = np.full(r_runs, np.nan)
@@ -290,8 +292,10 @@ def run_missions(
         committed = choice.committed
         # bounded per re-plan, and no views into the estimator; with no candidate paths kept,
         # the flown candidate alone is (the metrics need no other)
-        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1)
-        records.append(rec if keep_candidates >= r_runs else replace(rec, paths=rec.paths[:keep_candidates].copy()))
+        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
+        if rec.paths.shape[0] > keep_candidates:
+            rec = replace(rec, paths=rec.paths[:keep_candidates].copy())
+        records.append(rec)
         if record_particles:
             particles.append(est.particle_sample(record_particles))
         new_paths = choice.paths

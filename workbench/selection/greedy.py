@@ -219,6 +219,10 @@ class StrategySelector:
         docking_offset: Docking point relative to the leader, m, (3,) (for the commit distance).
     """
 
+    records_own_memory = True
+    """Every array of this selector's records is freshly made for the record, so a mission
+    may keep the record without copying it (`workbench.mission.compact.compact_record`)."""
+
     def __init__(
         self, settings: SelectionSettings, *, docking_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ) -> None:
