@@ -211,6 +211,54 @@ def _score(
                 k += 1
 
 
+@njit(cache=True)
+def _candidates(
+    hyp_pos: np.ndarray, hyp_vel: np.ndarray, hyp_valid: np.ndarray, active: np.ndarray, single: np.ndarray,
+    keep: np.ndarray, target: np.ndarray, cand_pos: np.ndarray, cand_vel: np.ndarray, cand: np.ndarray,
+) -> None:
+    """Each run's candidate slots (R, n): its hypotheses, or the one ``target`` state in slot 0.
+
+    A ``single`` run's slots are zero but slot 0, which holds ``target`` (R, 6) and is a
+    candidate when the run re-plans (``active``); other runs' slots are their valid
+    hypotheses; a run that keeps its path has no candidate.
+    """
+    r_runs, n = cand.shape
+    for r in range(r_runs):
+        if single[r]:
+            for j in range(n):
+                cand[r, j] = False
+                for k in range(3):
+                    cand_pos[r, j, k] = 0.0
+                    cand_vel[r, j, k] = 0.0
+            for k in range(3):
+                cand_pos[r, 0, k] = target[r, k]
+                cand_vel[r, 0, k] = target[r, 3 + k]
+            cand[r, 0] = active[r]
+        else:
+            for j in range(n):
+                cand[r, j] = hyp_valid[r, j] and active[r]
+                for k in range(3):
+                    cand_pos[r, j, k] = hyp_pos[r, j, k]
+                    cand_vel[r, j, k] = hyp_vel[r, j, k]
+        if keep[r]:
+            for j in range(n):
+                cand[r, j] = False
+
+
+@njit(cache=True)
+def _record_weights(single: np.ndarray, cand: np.ndarray, hyp_weight: np.ndarray, weights: np.ndarray) -> None:
+    """The record's weight of each slot: 1 in slot 0 of a ``single`` run, the hypothesis weight of a candidate, else 0."""
+    r_runs, n = cand.shape
+    for r in range(r_runs):
+        for j in range(n):
+            if single[r]:
+                weights[r, j] = 1.0 if j == 0 else 0.0
+            elif cand[r, j]:
+                weights[r, j] = hyp_weight[r, j]
+            else:
+                weights[r, j] = 0.0
+
+
 class StrategySelector:
     """The built-in strategies (module docstring) as a `workbench.stages.Selector`.
 
@@ -264,10 +312,6 @@ def select_paths(
     mode = np.full(r_runs, MODE_NONE, dtype=np.int8)
     committed = inp.committed.copy()
     off = np.asarray(docking_offset, dtype=np.float64)
-    # candidate sets: either the whole hypothesis set or one leader state in slot 0
-    cand_pos = hyp_pos.copy()
-    cand_vel = hyp_vel.copy()
-    cand = hyp_valid & active[:, None]
     single = np.zeros(r_runs, dtype=bool)
     keep = np.zeros(r_runs, dtype=bool)
     target = ml
@@ -302,14 +346,14 @@ def select_paths(
             keep = active.copy()
     keep &= ~np.bool_(first)
     mode[keep] = MODE_KEPT
-    if single.any():
-        cand_pos[single] = 0.0
-        cand_vel[single] = 0.0
-        cand_pos[single, 0] = target[single, :3]
-        cand_vel[single, 0] = target[single, 3:]
-        cand[single] = False
-        cand[single, 0] = active[single]
-    cand[keep] = False
+    # candidate sets: either the whole hypothesis set or one leader state in slot 0, in
+    # one compiled pass (the record keeps all of them, for every run)
+    hyp_pos, hyp_vel = np.ascontiguousarray(hyp_pos), np.ascontiguousarray(hyp_vel)
+    cand_pos = np.empty_like(hyp_pos)
+    cand_vel = np.empty_like(hyp_vel)
+    cand = np.empty((r_runs, n), dtype=bool)
+    _candidates(hyp_pos, hyp_vel, np.ascontiguousarray(hyp_valid, dtype=bool), np.ascontiguousarray(active, dtype=bool),
+                single, keep, np.ascontiguousarray(target), cand_pos, cand_vel, cand)
 
     # one vectorised planner call for the candidates of every run (only those: between
     # scheduled re-plans few runs re-plan, and padding slots and committed runs' other
@@ -343,9 +387,11 @@ def select_paths(
     selected = np.empty(r_runs, dtype=np.int64)
     row = np.empty(r_runs, dtype=np.int64)
     all_infeasible = np.empty(r_runs, dtype=bool)
+    weights = np.empty((r_runs, n))
     _score(cand, p_valid, p_feasible, p_snap, p_t_f, p_jump, float(selection.c), float(selection.jump_weight),
            bool(selection.drop_infeasible), valid, feasible, snap_term, time_term, cost, t_f, selected, row,
            all_infeasible)
+    _record_weights(single, cand, np.ascontiguousarray(hyp_weight, dtype=np.float64), weights)
     has = selected >= 0
     new_paths = np.full((r_runs, PATH_SIZE), np.nan)
     new_paths[has] = packed[row[has]]
@@ -361,7 +407,7 @@ def select_paths(
     figures = None if plan is None else plan.take(np.arange(m), paths=False)  # type: ignore[attr-defined]
     record = ReplanRecord(
         t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
-        weights=np.where(single[:, None], np.eye(1, n)[0][None, :], np.where(cand, hyp_weight, 0.0)),
+        weights=weights,
         candidate=cand, cost=cost, feasible=feasible, t_f=t_f,
         paths=paths_all, selected=selected, mode=mode, all_infeasible=all_infeasible, n_l=n_l.copy(),
         cost_snap=snap_term, cost_time=time_term, replan=active.copy(), start_measured=st.measured.copy(),
