@@ -171,7 +171,9 @@ class SensorEstimator:
         dt = t - self._t_est
         alive = self._alive
         if alive.size == self.n_runs:
-            pos = hs.positions + hs.velocities * dt
+            # p + v·dt with one temporary less (v·dt + p: the same sum)
+            pos = np.multiply(hs.velocities, dt)
+            pos += hs.positions
             ml = np.concatenate([hs.ml_position + hs.ml_velocity * dt, hs.ml_velocity], axis=1)
             return Hypotheses(positions=pos, velocities=hs.velocities, weights=hs.weights, valid=hs.valid,
                               n_l=hs.n_l, ml=ml)
@@ -190,7 +192,8 @@ class SensorEstimator:
             self._hs_padded = pad
         p0, vel, w, valid, n_l, ml_p, ml_v = pad
         # an ended run's rows are 0 + 0·dt = 0, as they were when each instant padded its own
-        pos = p0 + vel * dt
+        pos = np.multiply(vel, dt)
+        pos += p0
         ml = np.concatenate([ml_p + ml_v * dt, ml_v], axis=1)
         return Hypotheses(positions=pos, velocities=vel, weights=w, valid=valid, n_l=n_l, ml=ml)
 

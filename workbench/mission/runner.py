@@ -358,14 +358,22 @@ def _start_states(
     phase2 = np.zeros(r_runs, dtype=bool)
     live = np.flatnonzero(has_plan)
     if live.size:
-        rows = fb.paths[live, FOLLOWER]
-        values, ph = evaluate_paths(rows, np.full((live.size, 1), t), n_deriv=3)
-        ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
-        tau = t - rows[:, I_T0]
-        warm[live, 0] = np.where(ph[:, 0] == 1, rows[:, I_TI] - tau, 0.0)
-        warm[live, 1] = np.where(ph[:, 0] < 3, rows[:, I_TF] - tau, np.nan)
+        fol = fb.paths[:, FOLLOWER]
+        t0, t_i, t_f = fol[live, I_T0], fol[live, I_TI], fol[live, I_TF]
+        tau = t - t0
+        if order > 1:
+            values, ph = evaluate_paths(fol[live], np.full((live.size, 1), t), n_deriv=3)
+            ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
+            phase = ph[:, 0]
+        else:
+            # an order-1 plan starts from the measured state: only the phase of the plan in
+            # force is needed, found as `reference_at` finds it (no evaluation of every path)
+            tc = np.where(tau < 0.0, 0.0, tau)
+            phase = np.where(tc < t_i, 1, np.where(tc < t_f, 2, 3))
+        warm[live, 0] = np.where(phase == 1, t_i - tau, 0.0)
+        warm[live, 1] = np.where(phase < 3, t_f - tau, np.nan)
         # in (or past) its final phase the plan in force has no phase 1 left to re-plan
-        phase2[live] = ph[:, 0] >= 2
+        phase2[live] = phase >= 2
         if order > 1:
             near = np.linalg.norm(pos[live] - ref_p, axis=1) <= reset_error
             use = live[near]
@@ -411,7 +419,10 @@ def _assemble(
     for rec in records:
         n_new_all += (rec.mode != MODE_KEPT) & (rec.selected >= 0)
     for r in range(fb.n_runs):
-        rows = valid[r]
+        rows: np.ndarray | slice = valid[r]
+        k = int(np.count_nonzero(rows))
+        if rows[:k].all():
+            rows = slice(0, k)  # the usual case, a run's rows up to its end: views, not copies
         n_new = int(n_new_all[r])
         batch.metrics.append(
             run_metrics(
