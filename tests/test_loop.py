@@ -348,3 +348,109 @@ def test_selection_plans_only_candidates_and_matches_planning_every_slot(preset:
         assert ok.any() == bool(cand[r].any())
         np.testing.assert_array_equal(got.t_f[ok], small.t_f[r][ok])
         np.testing.assert_array_equal(got.snap_l2[ok], small.cost_snap[r][ok])
+
+
+@pytest.mark.parametrize("strategy", ["greedy", "mmse", "no-replan"])
+def test_selector_records_own_their_memory_and_match_the_slotwise_construction(strategy: str) -> None:
+    # the built-in selector says its records own every array (so the mission keeps them
+    # without a copy): no array of a record may share memory with the selector's input or
+    # with another field, and the compiled candidate pass builds what the slot-by-slot
+    # rule says (hypotheses, or the one target in slot 0 of a committed run)
+    from workbench.estimation.adapter import Hypotheses
+    from workbench.mission.compact import compact_record
+    from workbench.mission.runner import planner_settings, selection_settings
+    from workbench.planning.planner import DockingPlanner
+    from workbench.selection.greedy import select_paths
+    from workbench.stages import StartState
+
+    s = Scenario().with_overrides([f"mission.strategy={strategy}", "estimator.n_min=3"])
+    planner = DockingPlanner(planner_settings(s))
+    rng = np.random.default_rng(5)
+    r_runs, n = 6, 5
+    lead = np.asarray(s.leader.start) + rng.normal(scale=1.5, size=(r_runs, n, 3))
+    lvel = np.asarray(s.leader.velocity) + rng.normal(scale=0.3, size=(r_runs, n, 3))
+    n_l = np.array([5, 2, 1, 4, 5, 3])  # runs 1 and 2 commit (n_L <= n_min = 3), so does run 5
+    valid = np.arange(n)[None, :] < n_l[:, None]
+    w = np.where(valid, rng.uniform(0.1, 1.0, size=(r_runs, n)), 0.0)
+    w /= w.sum(axis=1, keepdims=True)
+    ml = np.concatenate([lead[:, 0], lvel[:, 0]], axis=1)
+    fol = np.asarray(s.follower.start) + rng.normal(scale=2.0, size=(r_runs, 3))
+    fvel = rng.normal(scale=0.5, size=(r_runs, 3))
+    replan = np.array([True, True, False, True, False, True])
+    committed = np.array([False, False, True, False, False, False])
+    noisy = ml + rng.normal(scale=0.5, size=ml.shape)
+    inputs = dict(
+        positions=lead, velocities=lvel, weights=w, valid=valid, n_l=n_l, ml=ml, fol=fol, fvel=fvel, replan=replan,
+        committed=committed, noisy=noisy, warm=np.full((r_runs, 2), np.nan), phase2=np.zeros(r_runs, bool),
+        measured=np.ones(r_runs, bool), acc=np.zeros((r_runs, 3)),
+    )
+    approach = np.tile([1.0, 0.0, 0.0], (r_runs, 1))
+    inp = SelectionInput(
+        t=1.0, start=StartState(position=fol, velocity=fvel, acceleration=inputs["acc"], measured=inputs["measured"]),
+        hypotheses=Hypotheses(positions=lead, velocities=lvel, weights=w, valid=valid, n_l=n_l, ml=ml),
+        approach=approach, committed=committed, replan=replan, first=strategy == "no-replan", noisy_sample=noisy,
+        warm_start=inputs["warm"], phase2_only=inputs["phase2"], follower_position=fol, follower_velocity=fvel,
+        candidate_runs=3,
+    )
+    before = {k: v.copy() for k, v in inputs.items()}
+    choice = select_paths(inp, planner, selection_settings(s), docking_offset=np.asarray(s.planner.docking_offset))
+    rec = choice.record
+    assert StrategySelector.records_own_memory is True
+    arrays = {f: getattr(rec, f) for f in vars(rec) if isinstance(getattr(rec, f), np.ndarray)}
+    assert rec.plan is not None
+    arrays.update({f"plan.{k}": v for k, v in vars(rec.plan).items() if isinstance(v, np.ndarray)})
+    for name, a in arrays.items():
+        for k, v in inputs.items():
+            assert not np.shares_memory(a, v), (name, k)
+        for other, b in arrays.items():
+            assert other == name or not np.shares_memory(a, b), (name, other)
+    for k, v in inputs.items():  # the input is left as it was
+        np.testing.assert_array_equal(v, before[k], k)
+    # the slot-by-slot rule, in plain numpy
+    single = choice.committed if strategy == "greedy" else np.ones(r_runs, bool)
+    if strategy == "greedy":  # run 2 committed before and does not re-plan: still its one slot
+        assert single.tolist() == [False, True, True, False, False, True]
+    target = {"greedy": ml, "no-replan": noisy}.get(strategy)
+    if target is None:  # mmse: the weighted mean of the set (weights normalised over the valid slots)
+        wn = np.where(valid, w, 0.0)
+        wn = wn / wn.sum(axis=1, keepdims=True)
+        target = np.concatenate([(wn[:, :, None] * lead).sum(axis=1), (wn[:, :, None] * lvel).sum(axis=1)], axis=1)
+    want_pos = np.where(single[:, None, None], 0.0, lead)
+    want_vel = np.where(single[:, None, None], 0.0, lvel)
+    want_pos[single, 0], want_vel[single, 0] = target[single, :3], target[single, 3:]
+    want_cand = np.where(single[:, None], np.arange(n)[None, :] == 0, valid) & replan[:, None]
+    np.testing.assert_array_equal(rec.leaders, want_pos)
+    np.testing.assert_array_equal(rec.leader_velocities, want_vel)
+    np.testing.assert_array_equal(rec.candidate, want_cand)
+    np.testing.assert_array_equal(rec.weights, np.where(single[:, None], np.eye(1, n)[0], np.where(want_cand, w, 0.0)))
+    # kept as it is by a mission (nothing to cut at 5 slots), copied when not owned
+    assert compact_record(rec, owned=True) is rec
+    copied = compact_record(rec)
+    for name in ("leaders", "weights", "cost", "paths", "selected"):
+        assert not np.shares_memory(getattr(copied, name), getattr(rec, name))
+        np.testing.assert_array_equal(getattr(copied, name), getattr(rec, name))
+
+
+def test_phase_in_force_is_the_phase_reference_at_finds() -> None:
+    # the order-1 loop reads the phase of the plan in force without evaluating the paths
+    from workbench.mission.runner import phase_in_force
+    from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
+
+    rng = np.random.default_rng(11)
+    n = 300
+    plan = plan_interception(rng.normal(scale=5.0, size=(n, 3)), rng.normal(scale=20.0, size=(n, 3)) + [30, 0, 0],
+                             rng.normal(scale=3.0, size=(n, 3)), w1=1.5, w2=1.8, r_s=1.5, t0=2.0)
+    rows = plan.packed
+    assert rows is not None
+    rows = rows[np.asarray(plan.valid)]
+    # times before each start, inside both phases, exactly at the switch and the end, after
+    t_rel = np.concatenate([[-1.0, 0.0], rng.uniform(0.0, 1.2, 40) * float(np.max(rows[:, I_TF]))])
+    seen: set[int] = set()
+    for j, row in enumerate(rows):
+        extra = np.array([row[I_TI], row[I_TF], np.nextafter(row[I_TI], -np.inf), np.nextafter(row[I_TF], np.inf)])
+        for t in row[I_T0] + np.concatenate([t_rel, extra]):
+            _, ph = evaluate_paths(row[None], np.array([[t]]))
+            got = phase_in_force(float(t), row[None, I_T0], row[None, I_TI], row[None, I_TF])
+            assert int(got[0]) == int(ph[0, 0]), (j, t)
+            seen.add(int(ph[0, 0]))
+    assert seen == {1, 2, 3}  # every phase was met

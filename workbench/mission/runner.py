@@ -47,7 +47,7 @@ from workbench.mission.metrics import END_COLLISION, END_DIVERGED, END_DOCKED, E
 from workbench.mission.profiling import StageTimer
 from workbench.planning import FollowerLimits
 from workbench.planning.planner import DockingPlanner, PlannerSettings
-from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
+from workbench.planning.reference import I_T0, I_TF, I_TI, PHASE_APPROACH, PHASE_DONE, PHASE_FINAL, evaluate_paths
 from workbench.scenario import Scenario
 from workbench.selection import MODE_KEPT, ReplanRecord, SelectionSettings, StrategySelector
 from workbench.stages import Estimator, FlightBackend, Planner, SelectionInput, Selector, StartState
@@ -367,9 +367,8 @@ def _start_states(
             phase = ph[:, 0]
         else:
             # an order-1 plan starts from the measured state: only the phase of the plan in
-            # force is needed, found as `reference_at` finds it (no evaluation of every path)
-            tc = np.where(tau < 0.0, 0.0, tau)
-            phase = np.where(tc < t_i, 1, np.where(tc < t_f, 2, 3))
+            # force is needed, not an evaluation of every path
+            phase = phase_in_force(t, t0, t_i, t_f)
         warm[live, 0] = np.where(phase == 1, t_i - tau, 0.0)
         warm[live, 1] = np.where(phase < 3, t_f - tau, np.nan)
         # in (or past) its final phase the plan in force has no phase 1 left to re-plan
@@ -383,6 +382,21 @@ def _start_states(
     phase2 |= sep <= r_s
     phase2 &= replan
     return StartState(position=pos, velocity=vel, acceleration=acc, measured=measured), warm, phase2
+
+
+def phase_in_force(t: float, t0: np.ndarray, t_i: np.ndarray, t_f: np.ndarray) -> np.ndarray:
+    """The phase (1, 2 or 3) of packed paths at absolute time ``t``, as `reference_at` finds it.
+
+    (`workbench.planning.reference.reference_at`, without evaluating the paths.)
+
+    Args:
+        t: Absolute time, s.
+        t0, t_i, t_f: Each path's start (absolute), phase switch and end (relative to its start), s, (P,).
+    """
+    tau = t - t0
+    tau = np.where(tau < 0.0, 0.0, tau)  # before its start a path is at its start
+    # a NaN time compares false throughout and reads as done, as in `reference_at`
+    return np.where(tau < t_i, PHASE_APPROACH, np.where(tau < t_f, PHASE_FINAL, PHASE_DONE))
 
 
 def _assemble(
@@ -419,10 +433,10 @@ def _assemble(
     for rec in records:
         n_new_all += (rec.mode != MODE_KEPT) & (rec.selected >= 0)
     for r in range(fb.n_runs):
-        rows: np.ndarray | slice = valid[r]
-        k = int(np.count_nonzero(rows))
-        if rows[:k].all():
-            rows = slice(0, k)  # the usual case, a run's rows up to its end: views, not copies
+        mask = valid[r]
+        k = int(np.count_nonzero(mask))
+        # the usual case, a run's rows up to its end, is read as views, not copies
+        rows: np.ndarray | slice = slice(0, k) if mask[:k].all() else mask
         n_new = int(n_new_all[r])
         batch.metrics.append(
             run_metrics(

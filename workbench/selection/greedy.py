@@ -247,7 +247,8 @@ def _candidates(
 
 @njit(cache=True)
 def _record_weights(single: np.ndarray, cand: np.ndarray, hyp_weight: np.ndarray, weights: np.ndarray) -> None:
-    """The record's weight of each slot: 1 in slot 0 of a ``single`` run, the hypothesis weight of a candidate, else 0."""
+    """The record's weight of each slot: 1 in slot 0 of a ``single`` run, else a candidate's
+    hypothesis weight, else 0."""
     r_runs, n = cand.shape
     for r in range(r_runs):
         for j in range(n):
