@@ -425,6 +425,11 @@ def test_selector_records_own_their_memory_and_match_the_slotwise_construction(s
     np.testing.assert_array_equal(rec.weights, np.where(single[:, None], np.eye(1, n)[0], np.where(want_cand, w, 0.0)))
     # kept as it is by a mission (nothing to cut at 5 slots), copied when not owned
     assert compact_record(rec, owned=True) is rec
+    sel_before = rec.selected.copy()
+    small = compact_record(rec, keep=2, owned=True)  # cut to 2 slots: the owned record is left as it was
+    np.testing.assert_array_equal(rec.selected, sel_before)
+    for r in np.flatnonzero(sel_before >= 0):
+        np.testing.assert_array_equal(small.leaders[r, small.selected[r]], rec.leaders[r, sel_before[r]])
     copied = compact_record(rec)
     for name in ("leaders", "weights", "cost", "paths", "selected"):
         assert not np.shares_memory(getattr(copied, name), getattr(rec, name))

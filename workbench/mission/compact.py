@@ -70,8 +70,9 @@ def compact_record(record: ReplanRecord, *, keep: int = RECORD_CANDIDATES, owned
         rows = np.take_along_axis(record.plan_rows(), cols, axis=1)
         updates["plan"] = plan.take(rows[rows >= 0])
     if cols is not None:
-        selected = updates["selected"]
-        assert isinstance(selected, np.ndarray)
+        # renumbered in a copy: an owned record is not copied above, and is left as it was
+        selected = np.array(updates["selected"])
+        updates["selected"] = selected
         for r in np.flatnonzero(selected >= 0):
             selected[r] = int(np.flatnonzero(cols[r] == record.selected[r])[0])
     return replace(record, **updates)
