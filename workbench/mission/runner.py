@@ -47,7 +47,7 @@ from workbench.mission.metrics import END_COLLISION, END_DIVERGED, END_DOCKED, E
 from workbench.mission.profiling import StageTimer
 from workbench.planning import FollowerLimits
 from workbench.planning.planner import DockingPlanner, PlannerSettings
-from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
+from workbench.planning.reference import I_T0, I_TF, I_TI, PHASE_APPROACH, PHASE_DONE, PHASE_FINAL, evaluate_paths
 from workbench.scenario import Scenario
 from workbench.selection import MODE_KEPT, ReplanRecord, SelectionSettings, StrategySelector
 from workbench.stages import Estimator, FlightBackend, Planner, SelectionInput, Selector, StartState
@@ -247,6 +247,8 @@ def run_missions(
     # estimate from the same reference state changes nothing; only an order-1 plan,
     # restarted from the measured state, gains from re-planning at its end
     replan_at_end = m.replan_at_end and order == 1
+    # a selector whose records own their arrays needs no defensive copy of them per instant
+    owned = getattr(sel, "records_own_memory", False) is True
 
     committed = np.zeros(r_runs, dtype=bool)
     commit_time = np.full(r_runs, np.nan)
@@ -290,8 +292,10 @@ def run_missions(
         committed = choice.committed
         # bounded per re-plan, and no views into the estimator; with no candidate paths kept,
         # the flown candidate alone is (the metrics need no other)
-        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1)
-        records.append(rec if keep_candidates >= r_runs else replace(rec, paths=rec.paths[:keep_candidates].copy()))
+        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
+        if rec.paths.shape[0] > keep_candidates:
+            rec = replace(rec, paths=rec.paths[:keep_candidates].copy())
+        records.append(rec)
         if record_particles:
             particles.append(est.particle_sample(record_particles))
         new_paths = choice.paths
@@ -354,14 +358,21 @@ def _start_states(
     phase2 = np.zeros(r_runs, dtype=bool)
     live = np.flatnonzero(has_plan)
     if live.size:
-        rows = fb.paths[live, FOLLOWER]
-        values, ph = evaluate_paths(rows, np.full((live.size, 1), t), n_deriv=3)
-        ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
-        tau = t - rows[:, I_T0]
-        warm[live, 0] = np.where(ph[:, 0] == 1, rows[:, I_TI] - tau, 0.0)
-        warm[live, 1] = np.where(ph[:, 0] < 3, rows[:, I_TF] - tau, np.nan)
+        fol = fb.paths[:, FOLLOWER]
+        t0, t_i, t_f = fol[live, I_T0], fol[live, I_TI], fol[live, I_TF]
+        tau = t - t0
+        if order > 1:
+            values, ph = evaluate_paths(fol[live], np.full((live.size, 1), t), n_deriv=3)
+            ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
+            phase = ph[:, 0]
+        else:
+            # an order-1 plan starts from the measured state: only the phase of the plan in
+            # force is needed, not an evaluation of every path
+            phase = phase_in_force(t, t0, t_i, t_f)
+        warm[live, 0] = np.where(phase == 1, t_i - tau, 0.0)
+        warm[live, 1] = np.where(phase < 3, t_f - tau, np.nan)
         # in (or past) its final phase the plan in force has no phase 1 left to re-plan
-        phase2[live] = ph[:, 0] >= 2
+        phase2[live] = phase >= 2
         if order > 1:
             near = np.linalg.norm(pos[live] - ref_p, axis=1) <= reset_error
             use = live[near]
@@ -371,6 +382,21 @@ def _start_states(
     phase2 |= sep <= r_s
     phase2 &= replan
     return StartState(position=pos, velocity=vel, acceleration=acc, measured=measured), warm, phase2
+
+
+def phase_in_force(t: float, t0: np.ndarray, t_i: np.ndarray, t_f: np.ndarray) -> np.ndarray:
+    """The phase (1, 2 or 3) of packed paths at absolute time ``t``, as `reference_at` finds it.
+
+    (`workbench.planning.reference.reference_at`, without evaluating the paths.)
+
+    Args:
+        t: Absolute time, s.
+        t0, t_i, t_f: Each path's start (absolute), phase switch and end (relative to its start), s, (P,).
+    """
+    tau = t - t0
+    tau = np.where(tau < 0.0, 0.0, tau)  # before its start a path is at its start
+    # a NaN time compares false throughout and reads as done, as in `reference_at`
+    return np.where(tau < t_i, PHASE_APPROACH, np.where(tau < t_f, PHASE_FINAL, PHASE_DONE))
 
 
 def _assemble(
@@ -407,7 +433,10 @@ def _assemble(
     for rec in records:
         n_new_all += (rec.mode != MODE_KEPT) & (rec.selected >= 0)
     for r in range(fb.n_runs):
-        rows = valid[r]
+        mask = valid[r]
+        k = int(np.count_nonzero(mask))
+        # the usual case, a run's rows up to its end, is read as views, not copies
+        rows: np.ndarray | slice = slice(0, k) if mask[:k].all() else mask
         n_new = int(n_new_all[r])
         batch.metrics.append(
             run_metrics(
