@@ -127,6 +127,11 @@ class PlanBatch(Protocol):
     @property
     def feasibility(self) -> np.ndarray: ...
 
+    def take(self, index: np.ndarray | int, *, paths: bool = True, missing: bool = False) -> "PlanBatch":
+        """The rows at ``index`` (a copy): without the paths when ``paths`` is False; with
+        ``missing``, an index below 0 reads as an invalid row with NaN figures."""
+        ...
+
 
 @runtime_checkable
 class Planner(Protocol):

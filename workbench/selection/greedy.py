@@ -131,7 +131,7 @@ class ReplanRecord:
         """
         if self.plan is None:
             return None
-        return self.plan.take(self.plan_rows()[r], missing=True)  # type: ignore[attr-defined]
+        return self.plan.take(self.plan_rows()[r], missing=True)
 
     def run(self, r: int) -> "ReplanRecord":
         """The record of run ``r`` alone (batch axis kept, length 1)."""
@@ -140,7 +140,7 @@ class ReplanRecord:
         plan = None
         if self.plan is not None:
             rows = self.plan_rows()[r]
-            plan = self.plan.take(rows[rows >= 0])  # type: ignore[attr-defined]
+            plan = self.plan.take(rows[rows >= 0])
         return ReplanRecord(t=self.t, plan=plan, **sliced)
 
 
@@ -405,7 +405,7 @@ def select_paths(
     paths_all = paths_all.reshape(k_runs, n, PATH_SIZE)
     # the planner's figures of every candidate (the UI's inspection reads them), without the
     # paths: (R·n) paths would again be most of the record
-    figures = None if plan is None else plan.take(np.arange(m), paths=False)  # type: ignore[attr-defined]
+    figures = None if plan is None else plan.take(np.arange(m), paths=False)
     record = ReplanRecord(
         t=inp.t, leaders=cand_pos, leader_velocities=cand_vel,
         weights=weights,
