@@ -102,6 +102,21 @@ def _half_sinh2_minus(a: float, sinh_a: float, cosh_a: float) -> float:
     return 0.5 * (sinh_a * cosh_a - a)
 
 
+@njit(cache=True, inline="always")
+def blank_row(
+    i: int, code: int, status: np.ndarray, feas: np.ndarray, summary: np.ndarray, packed: np.ndarray,
+    write_paths: bool, t0: float,
+) -> None:
+    """Row ``i`` of a planner's output as a plan with no path: status ``code``, no limit
+    flag, zero figures, an empty path starting at ``t0`` (shared by the planner kernels)."""
+    status[i] = code
+    feas[i] = FEASIBLE
+    for col in range(summary.shape[1]):
+        summary[i, col] = 0.0
+    if write_paths:
+        clear_row(packed[i], t0)
+
+
 @njit(cache=True, error_model="numpy")
 def _plan_kernel(
     follower: np.ndarray,
@@ -170,12 +185,7 @@ def _plan_kernel(
             for k in range(3):
                 d[k] = approach_vec[ai, k]
         if not ok_input or not math.isfinite(sep):
-            status[i] = STATUS_INVALID
-            feas[i] = FEASIBLE
-            for col in range(_NCOL):
-                summary[i, col] = 0.0
-            if write_paths:
-                clear_row(packed[i], t0)
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
             continue
         inside = sep <= r_s and not exact_inside
         # a zero separation has no approach direction; it needs none (t_f = 0)
@@ -293,12 +303,7 @@ def _plan_kernel(
                 finite = False
         if not finite:
             # overflow on absurd inputs: never hand out inf/NaN paths
-            status[i] = STATUS_INVALID
-            for col in range(_NCOL):
-                summary[i, col] = 0.0
-            feas[i] = FEASIBLE
-            if write_paths:
-                clear_row(packed[i], t0)
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
             continue
         feas[i] = flags
         if write_paths:

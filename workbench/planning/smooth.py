@@ -99,6 +99,7 @@ from workbench.planning.interception import (
     _as_batch3,
     _as_vec3,
     _follower_rows,
+    blank_row,
     take_rows,
     validate_weights,
 )
@@ -1952,12 +1953,7 @@ def _plan_kernel(
                 if not math.isfinite(dv[k, j]):
                     ok_input = False
         if not ok_input:
-            status[i] = STATUS_INVALID
-            feas[i] = FEASIBLE
-            for c in range(_NCOL):
-                summary[i, c] = 0.0
-            if write_paths:
-                clear_row(packed[i], t0)
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
             continue
         # per-axis data (e0, v0, [a0], d̂) and the upper triangle of its 3-axis Gram matrix
         c = 0
@@ -1975,14 +1971,10 @@ def _plan_kernel(
                 if v_c * d[k] != 0.0:
                     trivial = False
         if trivial:
-            status[i] = STATUS_INSIDE
-            feas[i] = FEASIBLE
-            for c in range(_NCOL):
-                summary[i, c] = 0.0
+            blank_row(i, STATUS_INSIDE, status, feas, summary, packed, write_paths, t0)
             summary[i, _C_FACTOR] = 1.0
             summary[i, _C_SEP] = sep
             if write_paths:
-                clear_row(packed[i], t0)
                 packed[i, I_ORDER] = m
                 for k in range(3):
                     packed[i, 3 + k] = leaders[i, k] + offset[k]
@@ -2209,12 +2201,7 @@ def _plan_kernel(
             if flags == FEASIBLE:
                 break
         if not solved:
-            status[i] = STATUS_INVALID
-            feas[i] = FEASIBLE
-            for c in range(_NCOL):
-                summary[i, c] = 0.0
-            if write_paths:
-                clear_row(packed[i], t0)
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
             continue
         snap_sq = _snap_sq(nmodes[1], mlam[1], mtau[1], mamp[1], mfar[1], T2)
         if two:
@@ -2245,12 +2232,7 @@ def _plan_kernel(
                 if not (math.isfinite(poly[ph, k, 0]) and math.isfinite(poly[ph, k, 1])):
                     row_ok = False
         if not row_ok:
-            status[i] = STATUS_INVALID
-            feas[i] = FEASIBLE
-            for c in range(_NCOL):
-                summary[i, c] = 0.0
-            if write_paths:
-                clear_row(packed[i], t0)
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
             continue
         status[i] = STATUS_OK if two else STATUS_INSIDE
         feas[i] = flags
