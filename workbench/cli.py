@@ -147,21 +147,10 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
     dock_point = plan.evaluate([t_f])[0, 0]
     report: dict[str, Any] = {
         "status": plan.status_name(0),
-        "t_i": t_i,
-        "t_f": t_f,
-        "cost": float(plan.cost[0]),
-        "snap_l2": float(plan.snap_l2[0]),
+        **_plan_figures(plan),
         "snap_l1": float(plan.snap_l1[0]),
-        "peak_speed": float(plan.peak_speed[0]),
-        "peak_accel": float(plan.peak_accel[0]),
-        "peak_tilt_deg": math.degrees(float(plan.peak_tilt[0])),
-        "peak_thrust_accel": float(plan.peak_thrust_accel[0]),
-        "feasible": bool(plan.feasible[0]),
-        "infeasible": plan.infeasibility_names(0),
         "initial_rel_speed": float(plan.initial_rel_speed[0]),
         "corner_speed_jump": float(plan.corner_speed_jump[0]),
-        "corner_jerk_jump": float(plan.corner_jerk_jump[0]),
-        "separation": float(plan.separation[0]),
         "switch_point": switch_point.tolist(),
         "dock_point": dock_point.tolist(),
     }
@@ -177,6 +166,24 @@ def plan_report(args: argparse.Namespace) -> dict[str, Any]:
     else:
         report["paper"] = {"error": str(lit.reason[0]) or "no paper-literal solution"}
     return report
+
+
+def _plan_figures(plan: Any) -> dict[str, Any]:
+    """The figures every order's `workbench plan` report gives for the plan's first row."""
+    return {
+        "t_i": float(plan.t_i[0]),
+        "t_f": float(plan.t_f[0]),
+        "cost": float(plan.cost[0]),
+        "snap_l2": float(plan.snap_l2[0]),
+        "peak_speed": float(plan.peak_speed[0]),
+        "peak_accel": float(plan.peak_accel[0]),
+        "peak_tilt_deg": math.degrees(float(plan.peak_tilt[0])),
+        "peak_thrust_accel": float(plan.peak_thrust_accel[0]),
+        "feasible": bool(plan.feasible[0]),
+        "infeasible": plan.infeasibility_names(0),
+        "corner_jerk_jump": float(plan.corner_jerk_jump[0]),
+        "separation": float(plan.separation[0]),
+    }
 
 
 def smooth_plan_report(args: argparse.Namespace) -> dict[str, Any]:
@@ -207,20 +214,9 @@ def smooth_plan_report(args: argparse.Namespace) -> dict[str, Any]:
         "c2": float(args.c2),
         "c3": float(args.c3) if args.order == 3 else 0.0,
         "contact_speed": float(args.contact_speed),
-        "t_i": t_i,
-        "t_f": t_f,
-        "cost": float(plan.cost[0]),
-        "snap_l2": float(plan.snap_l2[0]),
-        "peak_speed": float(plan.peak_speed[0]),
-        "peak_accel": float(plan.peak_accel[0]),
-        "peak_tilt_deg": math.degrees(float(plan.peak_tilt[0])),
-        "peak_thrust_accel": float(plan.peak_thrust_accel[0]),
-        "feasible": bool(plan.feasible[0]),
-        "infeasible": plan.infeasibility_names(0),
+        **_plan_figures(plan),
         "energy": [float(e) for e in plan.energy[0]],
         "start_speed_jump": float(plan.start_speed_jump[0]),
-        "corner_jerk_jump": float(plan.corner_jerk_jump[0]),
-        "separation": float(plan.separation[0]),
         "switch_point": at[0].tolist(),
         "dock_point": at[1].tolist(),
         "contact_velocity": vel_f.tolist(),
