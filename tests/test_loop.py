@@ -436,10 +436,9 @@ def test_selector_records_own_their_memory_and_match_the_slotwise_construction(s
         np.testing.assert_array_equal(getattr(copied, name), getattr(rec, name))
 
 
-def test_phase_in_force_is_the_phase_reference_at_finds() -> None:
+def test_phase_at_is_the_phase_reference_at_finds() -> None:
     # the order-1 loop reads the phase of the plan in force without evaluating the paths
-    from workbench.mission.runner import phase_in_force
-    from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths
+    from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths, phase_at
 
     rng = np.random.default_rng(11)
     n = 300
@@ -455,7 +454,7 @@ def test_phase_in_force_is_the_phase_reference_at_finds() -> None:
         extra = np.array([row[I_TI], row[I_TF], np.nextafter(row[I_TI], -np.inf), np.nextafter(row[I_TF], np.inf)])
         for t in row[I_T0] + np.concatenate([t_rel, extra]):
             _, ph = evaluate_paths(row[None], np.array([[t]]))
-            got = phase_in_force(float(t), row[None, I_T0], row[None, I_TI], row[None, I_TF])
+            got = phase_at(row[None], float(t))
             assert int(got[0]) == int(ph[0, 0]), (j, t)
             seen.add(int(ph[0, 0]))
     assert seen == {1, 2, 3}  # every phase was met

@@ -47,7 +47,7 @@ from workbench.mission.metrics import END_COLLISION, END_DIVERGED, END_DOCKED, E
 from workbench.mission.profiling import StageTimer
 from workbench.planning import FollowerLimits
 from workbench.planning.planner import DockingPlanner, PlannerSettings
-from workbench.planning.reference import I_T0, I_TF, I_TI, PHASE_APPROACH, PHASE_DONE, PHASE_FINAL, evaluate_paths
+from workbench.planning.reference import I_T0, I_TF, I_TI, evaluate_paths, phase_at
 from workbench.scenario import Scenario
 from workbench.selection import MODE_KEPT, ReplanRecord, SelectionSettings, StrategySelector
 from workbench.stages import Estimator, FlightBackend, Planner, SelectionInput, Selector, StartState
@@ -358,17 +358,17 @@ def _start_states(
     phase2 = np.zeros(r_runs, dtype=bool)
     live = np.flatnonzero(has_plan)
     if live.size:
-        fol = fb.paths[:, FOLLOWER]
-        t0, t_i, t_f = fol[live, I_T0], fol[live, I_TI], fol[live, I_TF]
-        tau = t - t0
+        rows = fb.paths[live, FOLLOWER]
+        t_i, t_f = rows[:, I_TI], rows[:, I_TF]
+        tau = t - rows[:, I_T0]
         if order > 1:
-            values, ph = evaluate_paths(fol[live], np.full((live.size, 1), t), n_deriv=3)
+            values, ph = evaluate_paths(rows, np.full((live.size, 1), t), n_deriv=3)
             ref_p, ref_v, ref_a = values[:, 0, 0], values[:, 0, 1], values[:, 0, 2]
             phase = ph[:, 0]
         else:
             # an order-1 plan starts from the measured state: only the phase of the plan in
             # force is needed, not an evaluation of every path
-            phase = phase_in_force(t, t0, t_i, t_f)
+            phase = phase_at(rows, t)
         warm[live, 0] = np.where(phase == 1, t_i - tau, 0.0)
         warm[live, 1] = np.where(phase < 3, t_f - tau, np.nan)
         # in (or past) its final phase the plan in force has no phase 1 left to re-plan
@@ -382,21 +382,6 @@ def _start_states(
     phase2 |= sep <= r_s
     phase2 &= replan
     return StartState(position=pos, velocity=vel, acceleration=acc, measured=measured), warm, phase2
-
-
-def phase_in_force(t: float, t0: np.ndarray, t_i: np.ndarray, t_f: np.ndarray) -> np.ndarray:
-    """The phase (1, 2 or 3) of packed paths at absolute time ``t``, as `reference_at` finds it.
-
-    (`workbench.planning.reference.reference_at`, without evaluating the paths.)
-
-    Args:
-        t: Absolute time, s.
-        t0, t_i, t_f: Each path's start (absolute), phase switch and end (relative to its start), s, (P,).
-    """
-    tau = t - t0
-    tau = np.where(tau < 0.0, 0.0, tau)  # before its start a path is at its start
-    # a NaN time compares false throughout and reads as done, as in `reference_at`
-    return np.where(tau < t_i, PHASE_APPROACH, np.where(tau < t_f, PHASE_FINAL, PHASE_DONE))
 
 
 def _assemble(

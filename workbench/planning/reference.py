@@ -153,6 +153,20 @@ def _evaluate_kernel(rows: np.ndarray, t_abs: np.ndarray, n_deriv: int, out: np.
                 out[i, j, k] = buf[k]
 
 
+def phase_at(rows: np.ndarray, t: float) -> np.ndarray:
+    """The phase (1, 2 or 3) of packed paths at absolute time ``t``, as `reference_at` finds it,
+    from the paths' times alone (no evaluation).
+
+    Args:
+        rows: Packed paths, (P, PATH_SIZE).
+        t: Absolute time, s.
+    """
+    tau = t - rows[:, I_T0]
+    tau = np.where(tau < 0.0, 0.0, tau)  # before its start a path is at its start
+    # a NaN time compares false throughout and reads as done, as in `reference_at`
+    return np.where(tau < rows[:, I_TI], PHASE_APPROACH, np.where(tau < rows[:, I_TF], PHASE_FINAL, PHASE_DONE))
+
+
 def evaluate_paths(
     rows: np.ndarray, t: np.ndarray | float, *, relative: bool = False, n_deriv: int = 1
 ) -> tuple[np.ndarray, np.ndarray]:
