@@ -1214,15 +1214,8 @@ def _snap_sq(nm: int, mlam: np.ndarray, mtau: np.ndarray, mamp: np.ndarray, mfar
                 wr = zr * T
                 wi = zi * T
                 if wr * wr + wi * wi < 1e-6:
-                    # T (1 + w/2 + w²/6 + w³/24 + w⁴/120) times the start product
-                    w2r = wr * wr - wi * wi
-                    w2i = 2.0 * wr * wi
-                    w3r = w2r * wr - w2i * wi
-                    w3i = w2r * wi + w2i * wr
-                    w4r = w2r * w2r - w2i * w2i
-                    w4i = 2.0 * w2r * w2i
-                    sr = 1.0 + 0.5 * wr + w2r / 6.0 + w3r / 24.0 + w4r / 120.0
-                    si = 0.5 * wi + w2i / 6.0 + w3i / 24.0 + w4i / 120.0
+                    # T (e^w − 1)/w times the start product (its series: the ends cancel)
+                    sr, si = _exprel(wr, wi)
                     ir = T * (p0r * sr - p0i * si)
                     ii = T * (p0r * si + p0i * sr)
                 else:
