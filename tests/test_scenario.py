@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from workbench.scenario import Scenario, ScenarioError, list_presets, parse_value, resolve_preset
@@ -81,3 +82,40 @@ def test_bad_toml_and_bad_preset_name() -> None:
 def test_parse_value() -> None:
     assert parse_value("1.5") == 1.5 and parse_value("true") is True
     assert parse_value("[1, 2, 3]") == [1, 2, 3] and parse_value("greedy") == "greedy"
+
+
+# --- the smooth planner's weights are checked when the scenario is made -----------------
+
+
+def test_smooth_weights_with_coinciding_modes_are_refused_with_the_bound_and_the_bound_flies() -> None:
+    # found by the fuzz test: q = 1e-246 at order 3 stopped the mission inside the planner
+    import re
+
+    from workbench.mission import run_missions
+
+    base = Scenario.load("default").set("mission", "time_limit", 0.3)
+    with pytest.raises(ScenarioError) as info:
+        base.set("planner", "q", 1.0608562605003276e-246)
+    text = str(info.value)
+    assert text.startswith("planner.q = 1.0608562605003276e-246") and "planner.c3 = 1" in text
+    match = re.search(r"≥ ([0-9.e+-]+) 1/s²", text)
+    assert match is not None, text
+    q_min = float(match.group(1))
+    assert 1e-12 < q_min < 1e-4
+    with pytest.raises(ScenarioError):
+        base.set("planner", "q", q_min / 10.0)
+    ok = base.set("planner", "q", q_min)  # the stated bound is accepted, and flies
+    batch = run_missions(ok, np.arange(2))
+    assert len(batch.records) >= 1 and all(np.isfinite(m["closest_approach"]) for m in batch.metrics)
+    # the paper's order-1 planner has no such modes: its q range is unchanged
+    assert Scenario().set("planner", "q", 1e-246).planner.q == 1e-246
+
+
+def test_derivative_weights_no_q_can_save_are_refused_naming_the_top_weight() -> None:
+    base = Scenario.load("default").set("planner", "c3", 0.1)
+    with pytest.raises(ScenarioError) as info:
+        base.set("planner", "c2", 6400.0)
+    text = str(info.value)
+    assert text.startswith("planner.c3 = 0.1") and "planner.c2 = 6400" in text
+    assert "change planner.c2 or planner.c3" in text
+    assert base.set("planner", "c2", 100.0).planner.c2 == 100.0

@@ -209,7 +209,9 @@ class PlannerSpec:
     w2: float = _spec(1.8, _num(0.0, 1e4, lo_open=True), "phase-2 time weight (final relative speed²)",
                       unit="m²/s²")
     r_s: float = _spec(1.5, _num(0.0, 100.0, lo_open=True), "safety radius R_s, m")
-    q: float = _spec(1.0, _num(0.0, 100.0, lo_open=True), "phase-1 position weight, 1/s²")
+    q: float = _spec(1.0, _num(0.0, 100.0, lo_open=True),
+                     "phase-1 position weight, 1/s² (orders 2 and 3: not so small that two of the planner's "
+                     "exponential rates coincide, about ≥ 1e-8 at c3 = 1; a scenario says the bound for its weights)")
     c: float = _spec(1.0, _num(0.0, 1e4), "selection cost weight of t_f")
     approach: Any = _spec("los", _approach(), "approach direction: 'los', 'behind' or a vector")
     docking_offset: tuple[float, float, float] = _spec((0.0, 0.0, 0.0), _vec(bound=10), "docking point − leader, m")
@@ -386,6 +388,22 @@ class Scenario:
             raise ScenarioError("planner.c2", p.c2, "> 0 for planner.order = 2")
         if p.order == 3 and not p.c3 > 0.0:
             raise ScenarioError("planner.c3", p.c3, "> 0 for planner.order = 3")
+        if p.order > 1:
+            from workbench.planning.smooth import ladder_separable, smallest_separable_q
+
+            if not ladder_separable(order=p.order, c2=p.c2, c3=p.c3, q=p.q, weight_auto=p.weight_auto):
+                # two of the planner's exponential rates coincide: a phase-1 weight near 0 is
+                # the usual cause, else one derivative weight dwarfing the other
+                weights = f"planner.c2 = {p.c2:g}, planner.c3 = {p.c3:g}"
+                ladder = f" (planner.weight_auto raises c{p.order} up to ×64)" if p.weight_auto else ""
+                q_min = smallest_separable_q(order=p.order, c2=p.c2, c3=p.c3, weight_auto=p.weight_auto)
+                if q_min is not None:
+                    raise ScenarioError("planner.q", p.q, f"≥ {q_min:.2g} 1/s² with {weights}{ladder}: below it "
+                                        f"two of the order-{p.order} planner's exponential rates coincide")
+                top = f"planner.c{p.order}"
+                raise ScenarioError(top, getattr(p, f"c{p.order}"),
+                                    f"weights whose exponential rates the order-{p.order} planner can separate: with "
+                                    f"{weights}{ladder} two coincide; change planner.c2 or planner.c3")
         if self.estimator.n_l_max > self.estimator.particles:
             raise ScenarioError("estimator.n_l_max", self.estimator.n_l_max,
                                 f"≤ estimator.particles = {self.estimator.particles}")

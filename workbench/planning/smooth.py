@@ -2294,13 +2294,57 @@ class _Levels:
     p2tab: np.ndarray
 
 
+def ladder_modes(order: int, c2: float, c3: float, q: float, n_levels: int) -> list[SmoothModes]:
+    """The modes of each rung of the limit-aware weight ladder: the top weight (``c2`` at
+    order 2, ``c3`` at order 3) times 1, 2, 4, … (``n_levels`` rungs).
+
+    Raises:
+        ParameterError: The modes of a rung cannot be separated (see `smooth_modes`).
+    """
+    return [
+        smooth_modes(order, c2 * 2.0**lev if order == 2 else c2, c3 * 2.0**lev if order == 3 else c3, q)
+        for lev in range(n_levels)
+    ]
+
+
+def ladder_separable(*, order: int, c2: float, c3: float, q: float, weight_auto: bool) -> bool:
+    """Whether the smooth planner can plan with these weights.
+
+    Every rung the planner may use (all of them with ``weight_auto``) needs exponential
+    modes that stay apart: weights that make two rates coincide (a phase-1 position
+    weight ``q`` near 0, or one derivative weight dwarfing another) have no separable
+    basis.  Checked when a scenario is made, so a mission never stops on it.
+    """
+    try:
+        ladder_modes(order, c2, c3 if order == 3 else 0.0, q, LADDER_STEPS + 1 if weight_auto else 1)
+    except ParameterError:
+        return False
+    return True
+
+
+def smallest_separable_q(*, order: int, c2: float, c3: float, weight_auto: bool) -> float | None:
+    """The smallest phase-1 weight ``q`` (1/s², to two significant digits, rounded up) the
+    planner can use with these derivative weights; None when even ``q = 1`` fails."""
+    def ok(q: float) -> bool:
+        return ladder_separable(order=order, c2=c2, c3=c3, q=q, weight_auto=weight_auto)
+
+    if not ok(1.0):
+        return None
+    lo, hi = -320.0, 0.0  # log10 q: fails at lo, works at hi
+    if ok(10.0**lo):
+        return 0.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if ok(10.0**mid) else (mid, hi)
+    q = 10.0**hi
+    scale = 10.0 ** (math.floor(math.log10(q)) - 1)
+    return math.ceil(q / scale) * scale
+
+
 @lru_cache(maxsize=6)  # ~7 MB per rung (45 MB for a 7-rung ladder), ~50 ms to build one
 def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, n_levels: int) -> _Levels:
     """The ladder's modes, expansions and tables (cached: they depend on the weights only)."""
-    modes = []
-    for lev in range(n_levels):
-        f = 2.0**lev
-        modes.append(smooth_modes(order, c2 * f if order == 2 else c2, c3 * f if order == 3 else c3, q))
+    modes = ladder_modes(order, c2, c3, q, n_levels)
     stack = lambda name: np.ascontiguousarray(np.stack([getattr(md, name) for md in modes]))
     lre, lim, kind, ref = stack("lam_re"), stack("lam_im"), stack("kind"), stack("ref")
     vre, vim, cw = stack("vre"), stack("vim"), stack("weights")
