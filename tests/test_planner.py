@@ -327,3 +327,55 @@ def test_feasible_property_and_names() -> None:
         limits=FollowerLimits(max_speed=100, max_accel=100, max_tilt=1.5, max_thrust_accel=100),
     )
     assert loose.feasible[0]
+
+
+def test_blocked_kernel_is_bit_for_bit_the_row_by_row_reference(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planner plans a block of rows per pass (SIMD arithmetic, scalar asinh/atan2);
+    every output bit must equal the plain row-by-row loop it was derived from, over random
+    batches that cross block boundaries and hold every special row: inside the safety
+    radius, zero separation, hovering leaders with ``behind``, NaN/inf inputs, overflow,
+    shared and per-row follower states and approach vectors, both ``inside`` modes."""
+    from planner_reference import plan_rows_reference
+
+    from workbench.planning import interception
+
+    real = interception._plan_kernel
+    pairs: list[tuple[list[np.ndarray], list[np.ndarray]]] = []
+
+    def both(*args: Any) -> None:
+        real(*args)
+        outs = list(args[16:20])
+        ref = [np.full_like(a, 7) for a in outs]  # anything the reference leaves unset shows
+        plan_rows_reference(*args[:16], *ref, args[20])
+        pairs.append(([a.copy() for a in outs], ref))
+
+    monkeypatch.setattr(interception, "_plan_kernel", both)
+    rng = np.random.default_rng(20261215)
+    for trial in range(80):
+        n = int(rng.integers(1, 1200)) if trial else 70_000
+        scale = 10.0 ** rng.uniform(-6, 3)
+        leaders = rng.normal(0, 1, (n, 3)) * scale
+        vels = rng.normal(0, 3, (n, 3))
+        leaders[rng.random(n) < 0.05] = 0.0
+        leaders[rng.random(n) < 0.02, 0] = np.nan
+        vels[rng.random(n) < 0.03] = 0.0
+        vels[rng.random(n) < 0.01, 1] = np.inf
+        leaders[rng.random(n) < 0.02] *= 1e200
+        follower: Any = (0.0, 0.0, 0.0) if trial % 3 == 0 else rng.normal(0, 1, (n, 3)) * scale
+        follower_vel: Any = rng.normal(0, 2, (n, 3)) if trial % 2 else (0.5, 0.0, 0.0)
+        approach: Any = ["los", "behind", (1.0, 2.0, 3.0), rng.normal(size=(n, 3))][trial % 4]
+        plan_interception(
+            follower, leaders, vels, w1=10 ** rng.uniform(-2, 2), w2=10 ** rng.uniform(-2, 2),
+            r_s=10 ** rng.uniform(-2, 1), q=10 ** rng.uniform(-3, 3), approach=approach,
+            docking_offset=tuple(rng.normal(size=3)), follower_velocity=follower_vel,
+            inside="exact" if trial % 5 == 0 else "direct",
+            limits=FollowerLimits(max_start_jump=3.0 if trial % 2 else math.inf), t0=float(trial),
+            paths=trial % 7 != 1,
+        )
+    assert len(pairs) == 80
+    statuses = np.concatenate([out[1] for out, _ in pairs])
+    assert {STATUS_OK, STATUS_INSIDE, STATUS_INVALID} <= set(statuses.tolist())  # every kind met
+    for out, ref in pairs:
+        for got, want in zip(out, ref):
+            assert got.shape == want.shape
+            np.testing.assert_array_equal(got.view(np.uint8), want.view(np.uint8))
