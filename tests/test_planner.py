@@ -346,7 +346,7 @@ def test_blocked_kernel_is_bit_for_bit_the_row_by_row_reference(monkeypatch: pyt
         real(*args)
         outs = list(args[16:20])
         ref = [np.full_like(a, 7) for a in outs]  # anything the reference leaves unset shows
-        plan_rows_reference(*args[:16], *ref, args[20])
+        plan_rows_reference(*args[:16], *ref, args[20])  # type: ignore[call-arg]
         pairs.append(([a.copy() for a in outs], ref))
 
     monkeypatch.setattr(interception, "_plan_kernel", both)
