@@ -618,3 +618,37 @@ def test_plan_command_smooth_errors(capsys: pytest.CaptureFixture[str]) -> None:
     assert stop.value.code == 2
     assert main(args + ["--order", "3"]) == 0
     assert "order" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_rows_split_over_threads_are_bit_for_bit_one_call(order: int) -> None:
+    """`parallel=True` plans contiguous blocks of rows on the pool's threads; every output
+    bit must be that of one serial call, for shared and per-row follower states and
+    approach vectors, warm starts (some rows without), phase-2-only rows and the weight
+    ladder."""
+    from workbench.planning.smooth import plan_smooth
+
+    rng = np.random.default_rng(order)
+    n = 97  # odd: the blocks differ in size
+    leaders = rng.uniform(-30.0, 30.0, (n, 3))
+    leaders[::13] = rng.uniform(-0.5, 0.5, (len(leaders[::13]), 3))  # some inside R_s
+    vels = rng.uniform(-5.0, 5.0, (n, 3))
+    warm = np.where(rng.random((n, 1)) < 0.5, np.nan, rng.uniform(0.5, 6.0, (n, 2)) + [[0.0, 1.0]])
+    kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0,
+              weight_auto=True)
+    cases = [
+        dict(follower=(0.0, 0.0, 0.0), approach="los"),
+        dict(follower=rng.normal(0.0, 2.0, (n, 3)), follower_velocity=rng.normal(0.0, 1.0, (n, 3)),
+             follower_accel=rng.normal(0.0, 1.0, (n, 3)), approach=rng.normal(size=(n, 3)), warm_start=warm),
+        dict(follower=(1.0, -2.0, 0.5), approach="behind", phase2_only=rng.random(n) < 0.2),
+    ]
+    for case in cases:
+        follower = case.pop("follower")
+        one = plan_smooth(follower, leaders, vels, parallel=False, **kw, **case)
+        split = plan_smooth(follower, leaders, vels, parallel=True, **kw, **case)
+        assert one.packed is not None and split.packed is not None
+        assert np.count_nonzero(one.valid) > n // 2
+        for name in ("summary", "status", "feasibility", "packed"):
+            np.testing.assert_array_equal(getattr(split, name).view(np.uint8), getattr(one, name).view(np.uint8))
+    with pytest.raises(ParameterError, match="parallel"):
+        plan_smooth((0.0, 0.0, 0.0), leaders, vels, parallel="yes", **kw)

@@ -100,6 +100,17 @@ def bench_smooth(quick: bool) -> dict:
     return {"smooth_hyp_per_s": out}
 
 
+def _batch_scenarios() -> tuple[Any, Any]:
+    """The Monte Carlo batches `missions_per_s` and `missions_per_s_order3` time (and
+    ``--profile`` takes apart): order 1 with the field defaults, re-planning strictly at
+    1 Hz, and the shipped default scenario (the order-3 smooth planner with its
+    limit-aware weight), both 20 s long."""
+    from workbench.scenario import Scenario
+
+    return (Scenario().with_overrides(["mission.time_limit=20", "mission.replan_at_end=false"]),
+            Scenario.load("default").with_overrides(["mission.time_limit=20"]))
+
+
 def bench_mission(quick: bool) -> dict:
     """One 20 s mission (defaults: 500 Hz physics, 50 Hz control, 1 Hz re-plan, 50
     hypotheses, 2000 particles) and batched Monte Carlo throughput on all cores."""
@@ -112,11 +123,9 @@ def bench_mission(quick: bool) -> dict:
     full = Scenario().with_overrides(["mission.time_limit=20", "mission.r_dock=0.001", "mission.replan_at_end=false"])
     one = _best_time(lambda: run_missions(full), 2 if quick else 7)
     n = 32 if quick else 400
-    mc = Scenario().with_overrides(["mission.time_limit=20", "mission.replan_at_end=false"])
+    mc, smooth = _batch_scenarios()
     seeds = np.arange(n)
     batch = _best_time(lambda: run_missions(mc, seeds), 1 if quick else 2)
-    # the shipped default scenario: the order-3 smooth planner with its limit-aware weight
-    smooth = Scenario.load("default").with_overrides(["mission.time_limit=20"])
     one3 = _best_time(lambda: run_missions(smooth.set("mission", "r_dock", 0.001)), 2 if quick else 7)
     batch3 = _best_time(lambda: run_missions(smooth, seeds), 1 if quick else 2)
     return {"mission_ms": one * 1e3, "missions_per_s": n / batch, "mission_ms_order3": one3 * 1e3,
@@ -393,17 +402,15 @@ TARGETS = {
 
 
 def profile_mission(quick: bool) -> dict:
-    """Per-stage share of one Monte Carlo batch (`workbench.mission.profiling`), order 1
-    (field defaults) and order 3 (the default preset), after a warm-up batch."""
+    """Per-stage share of the Monte Carlo batches the throughput figures time
+    (`_batch_scenarios`, `workbench.mission.profiling`), after a warm-up batch."""
     from workbench.mission import run_missions
     from workbench.mission.profiling import StageTimer
-    from workbench.scenario import Scenario
 
     seeds = np.arange(32 if quick else 400)
     out: dict = {}
-    for name, sc in (("order1", Scenario()), ("order3", Scenario.load("default"))):
-        sc = sc.with_overrides(["mission.time_limit=20"])
-        run_missions(sc, seeds[:32])  # warm-up: numba compilation or cache load, thread pools
+    for name, sc in zip(("order1", "order3"), _batch_scenarios()):
+        run_missions(sc, seeds)  # warm-up: numba compilation or cache load, thread pools, first-touch
         timer = StageTimer()
         t, c = time.perf_counter(), time.process_time()
         run_missions(sc, seeds, timer=timer)

@@ -65,14 +65,12 @@ alone, in a batch, or split over threads (``parallel=True``).
 from __future__ import annotations
 
 import math
-import os
-import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from workbench._pool import cpu_count, row_blocks, run_blocks
 from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite, require_positive_finite
 from workbench.estimation.observations import _as_rng
 from workbench.rng import _GOLDEN, _MIX1, _MIX2, _S27, _S30, _S31, uniform
@@ -718,19 +716,6 @@ def _update_kernel(
         _update_run(r, p, lw, rng, obs, dt, ip, iv, qp, qv, thr, collapse, a, h, hist, n_res, ess_out)
 
 
-_POOL: ThreadPoolExecutor | None = None
-_POOL_LOCK = threading.Lock()
-
-
-def _pool() -> ThreadPoolExecutor:
-    """A process-wide pool for `ParticleFilter(parallel=True)` (created on first use)."""
-    global _POOL
-    with _POOL_LOCK:
-        if _POOL is None:
-            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="workbench-pf")
-        return _POOL
-
-
 @njit(cache=True, fastmath=_FASTMATH)
 def _exp_weights(lw: np.ndarray, out: np.ndarray, normalise: bool) -> None:
     """``out = exp(lw − max)`` per run, optionally normalised to sum 1.
@@ -920,20 +905,17 @@ class ParticleFilter:
         prm = self.params
         consts = (dt, self._ip, self._iv, prm.process_noise_pos, prm.process_noise_vel,
                   prm.ess_threshold, prm.collapse_threshold, self._a, self._h)
-        workers = min(self.n_runs, os.cpu_count() or 1) if self.parallel else 1
+        workers = min(self.n_runs, cpu_count()) if self.parallel else 1
         if workers <= 1:
             _update_kernel(self._p, self._lw, self.rng, ob, *consts, self._hist, self.n_resamples, self.ess)
         else:
             # contiguous blocks of runs on threads: the same compiled kernel on views
             # of the same arrays, so results are bit-identical to the serial call
-            edges = np.linspace(0, self.n_runs, workers + 1).astype(int)
-            jobs = [
-                _pool().submit(_update_kernel, self._p[a:b], self._lw[a:b], self.rng[a:b], ob[a:b], *consts,
+            def block(a: int, b: int) -> None:
+                _update_kernel(self._p[a:b], self._lw[a:b], self.rng[a:b], ob[a:b], *consts,
                                self._hist[a:b], self.n_resamples[a:b], self.ess[a:b])
-                for a, b in zip(edges[:-1], edges[1:]) if b > a
-            ]
-            for job in jobs:
-                job.result()
+
+            run_blocks(block, row_blocks(self.n_runs, workers))
         self.time += ob.shape[1] * dt
 
     # -- read-outs

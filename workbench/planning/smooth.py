@@ -78,6 +78,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
+from workbench._pool import cpu_count, row_blocks, run_blocks
 from workbench.errors import ParameterError, require_finite, require_nonneg_finite, require_positive_finite
 from workbench.planning.interception import (
     _APPROACH_BEHIND,
@@ -133,6 +134,11 @@ _ND = 6
 
 LADDER_STEPS = 6
 """``weight_auto`` tries the top weight ×1, ×2, … ×2⁶."""
+
+PARALLEL_MIN_ROWS = 32
+"""From this many hypotheses on, `plan_smooth` splits them over the CPUs: a row costs
+10–40 µs, a hand-off to a pool thread and back up to ~0.1 ms (a single mission's
+re-plans, ~10 warm-started rows each, gain nothing from it; a batch's, thousands, ~1.8×)."""
 
 ROOT_GAP = 1e-4
 """Smallest relative distance between two modes before the weights are nudged."""
@@ -1843,7 +1849,7 @@ def _newton(
     return cur
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _plan_kernel(
     m: int,
     follower: np.ndarray, follower_vel: np.ndarray, follower_acc: np.ndarray, f_stride: int,
@@ -2341,6 +2347,26 @@ def smallest_separable_q(*, order: int, c2: float, c3: float, weight_auto: bool)
     return math.ceil(q / scale) * scale
 
 
+@lru_cache(maxsize=6)  # 0.5 MB for a 7-rung ladder; rebuilding it was ~0.2 ms of every re-plan
+def _coarse_scan(
+    order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, n_levels: int, w1: float, w2: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The coarse scan's cells in order of their lower bound ``w1 T1 + w2 T2``: the bounds,
+    the cells' grid rows and columns, and the ladder's tables at those cells (rows
+    contiguous).  Cached: they depend on the weights only.  Not to be written to."""
+    lv_ = _levels(order, c2, c3, q, r_s, v_c, n_levels)
+    nf = _GRID_T.shape[0]
+    rows = np.arange(0, nf, _COARSE_STEP)
+    cols = np.arange(0, nf, _COARSE_STEP)
+    fine = (rows[:, None] * nf + cols[None, :]).reshape(-1)
+    lb = (w1 * _GRID_T[rows][:, None] + w2 * _GRID_T[cols][None, :]).reshape(-1)
+    order_c = np.argsort(lb, kind="stable")
+    fidx = fine[order_c]
+    crow = np.ascontiguousarray(fidx // nf // _COARSE_STEP)
+    ccol = np.ascontiguousarray(fidx % nf // _COARSE_STEP)
+    return np.ascontiguousarray(lb[order_c]), crow, ccol, np.ascontiguousarray(lv_.tab2[:, fidx])
+
+
 @lru_cache(maxsize=6)  # ~7 MB per rung (45 MB for a 7-rung ladder), ~50 ms to build one
 def _levels(order: int, c2: float, c3: float, q: float, r_s: float, v_c: float, n_levels: int) -> _Levels:
     """The ladder's modes, expansions and tables (cached: they depend on the weights only)."""
@@ -2591,6 +2617,7 @@ def plan_smooth(
     phase2_only: np.ndarray | None = None,
     t0: float = 0.0,
     paths: bool = True,
+    parallel: bool | str = "auto",
 ) -> SmoothPlan:
     """Plan the optimal smooth two-phase docking path to each of N leader hypotheses.
 
@@ -2621,6 +2648,9 @@ def plan_smooth(
             ``|e0| ≤ R_s``.
         t0: Absolute time the plan starts, s.
         paths: Also pack the paths (needed for `SmoothPlan.evaluate`).
+        parallel: Split the hypotheses over the CPUs: ``"auto"`` from
+            `PARALLEL_MIN_ROWS` rows on, or True / False.  Each row is planned on its
+            own, so the results are bit for bit the same either way.
 
     Raises:
         ParameterError: A scalar parameter or the follower state is out of range.  Bad
@@ -2664,28 +2694,30 @@ def plan_smooth(
         if warm.shape != (n, 2):
             raise ParameterError("warm_start", f"array of shape {warm.shape}", f"shape ({n}, 2) (NaN rows: none)")
     n_levels = LADDER_STEPS + 1 if weight_auto else 1
-    lv_ = _levels(order, c2, c3 if order == 3 else 0.0, q, r_s, v_c, n_levels)
-    # the coarse scan's cells in order of their lower bound w1 T1 + w2 T2, rows contiguous
-    nf = _GRID_T.shape[0]
-    rows = np.arange(0, nf, _COARSE_STEP)
-    cols = np.arange(0, nf, _COARSE_STEP)
-    fine = (rows[:, None] * nf + cols[None, :]).reshape(-1)
-    lb = (w1 * _GRID_T[rows][:, None] + w2 * _GRID_T[cols][None, :]).reshape(-1)
-    order_c = np.argsort(lb, kind="stable")
-    fidx = fine[order_c]
-    crow = np.ascontiguousarray(fidx // nf // _COARSE_STEP)
-    ccol = np.ascontiguousarray(fidx % nf // _COARSE_STEP)
-    lbc = np.ascontiguousarray(lb[order_c])
-    tabc = np.ascontiguousarray(lv_.tab2[:, fidx])
+    c3_ = c3 if order == 3 else 0.0
+    lv_ = _levels(order, c2, c3_, q, r_s, v_c, n_levels)
+    lbc, crow, ccol, tabc = _coarse_scan(order, c2, c3_, q, r_s, v_c, n_levels, w1, w2)
     summary = np.empty((n, _NCOL))
     status = np.empty(n, dtype=np.int8)
     feas = np.empty(n, dtype=np.int8)
     packed = np.empty((n, PATH_SIZE)) if paths else np.empty((0, PATH_SIZE))
-    _plan_kernel(
-        order, f, fv, fa, stride, lp, lv, w1, w2, r_s, v_c, mode, vec, a_stride, off, inside, warm,
-        warm_start is not None, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref, lv_.vre, lv_.vim, lv_.omr,
-        lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay, lv_.tri, lv_.tnt, lv_.tbi, _GRID_T,
-        lv_.tab2, lv_.tab1, lv_.p2tab, lbc, crow, ccol, tabc, lim, t0, summary, status, feas, packed, paths,
-    )
+    use_warm = warm_start is not None
+
+    def block(a: int, b: int) -> None:
+        # rows [a, b) on views: a shared follower state or approach vector (stride 0) is
+        # passed whole
+        fs, vs = (slice(a, b) if stride else slice(None)), (slice(a, b) if a_stride else slice(None))
+        _plan_kernel(
+            order, f[fs], fv[fs], fa[fs], stride, lp[a:b], lv[a:b], w1, w2, r_s, v_c, mode, vec[vs], a_stride, off,
+            inside[a:b], warm[a:b] if use_warm else warm, use_warm, n_levels, lv_.lre, lv_.lim, lv_.kind, lv_.ref,
+            lv_.vre, lv_.vim, lv_.omr, lv_.omc, lv_.omv, lv_.omn, lv_.cw, lv_.rho, lv_.cent, lv_.ncent, lv_.tay,
+            lv_.tri, lv_.tnt, lv_.tbi, _GRID_T, lv_.tab2, lv_.tab1, lv_.p2tab, lbc, crow, ccol, tabc, lim, t0,
+            summary[a:b], status[a:b], feas[a:b], packed[a:b] if paths else packed, paths,
+        )
+
+    if parallel not in ("auto", True, False):
+        raise ParameterError("parallel", parallel, "'auto', True or False")
+    par = n >= PARALLEL_MIN_ROWS if parallel == "auto" else bool(parallel)
+    run_blocks(block, row_blocks(n, cpu_count() if par else 1))
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)

@@ -1,0 +1,57 @@
+"""One process-wide thread pool for the compiled kernels that release the GIL.
+
+The particle filter and the smooth planner split their rows (runs, hypotheses) into
+contiguous blocks and run the same ``nogil`` kernel on views of each block, one block on
+the calling thread and the others here.  Rows are independent, so the results are bit
+for bit those of one call over all rows.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+
+_POOL: ThreadPoolExecutor | None = None
+_LOCK = threading.Lock()
+
+
+def shared_pool() -> ThreadPoolExecutor:
+    """The pool (created on first use, one thread per CPU)."""
+    global _POOL
+    with _LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="workbench")
+        return _POOL
+
+
+def cpu_count() -> int:
+    """CPUs this process may use (its affinity mask where the OS has one)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def row_blocks(n: int, workers: int) -> list[tuple[int, int]]:
+    """``workers`` contiguous, non-empty ``[a, b)`` blocks covering ``range(n)``."""
+    edges = np.linspace(0, n, max(min(workers, n), 1) + 1).astype(int)
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def run_blocks(job: Callable[[int, int], Any], blocks: Sequence[tuple[int, int]]) -> None:
+    """``job(a, b)`` for every block: the first on this thread, the others on the pool.
+
+    Every job is waited for, and the first exception any of them raised is raised here.
+    """
+    futures = [shared_pool().submit(job, a, b) for a, b in blocks[1:]]
+    try:
+        if blocks:
+            job(*blocks[0])
+    finally:
+        for fut in futures:
+            fut.result()
