@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -634,9 +635,9 @@ def test_rows_split_over_threads_are_bit_for_bit_one_call(order: int) -> None:
     leaders[::13] = rng.uniform(-0.5, 0.5, (len(leaders[::13]), 3))  # some inside R_s
     vels = rng.uniform(-5.0, 5.0, (n, 3))
     warm = np.where(rng.random((n, 1)) < 0.5, np.nan, rng.uniform(0.5, 6.0, (n, 2)) + [[0.0, 1.0]])
-    kw = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0, c3=1.0 if order == 3 else 0.0,
-              weight_auto=True)
-    cases = [
+    kw: dict[str, Any] = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0,
+                              c3=1.0 if order == 3 else 0.0, weight_auto=True)
+    cases: list[dict[str, Any]] = [
         dict(follower=(0.0, 0.0, 0.0), approach="los"),
         dict(follower=rng.normal(0.0, 2.0, (n, 3)), follower_velocity=rng.normal(0.0, 1.0, (n, 3)),
              follower_accel=rng.normal(0.0, 1.0, (n, 3)), approach=rng.normal(size=(n, 3)), warm_start=warm),
