@@ -19,6 +19,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 from scipy.ndimage import convolve1d
 from scipy.signal import freqz, savgol_coeffs
 
@@ -26,6 +27,20 @@ from workbench.planning.reference import evaluate_paths
 
 SNAP_WINDOW_S = 0.3
 """Savitzky–Golay window for the flown snap, s (15 samples at 50 Hz)."""
+
+
+@njit(cache=True)
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """``|x_i|`` of every row of a (n, d) array: `np.linalg.norm(x, axis=1)` in one
+    compiled pass, the same sum in the same order (so the same bits), without numpy's
+    per-call overhead, which is most of a batch's metrics time otherwise."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        s = x[i, 0] * x[i, 0]
+        for k in range(1, x.shape[1]):
+            s += x[i, k] * x[i, k]
+        out[i] = math.sqrt(s)
+    return out
 
 
 @lru_cache(maxsize=32)
@@ -71,7 +86,7 @@ def flown_snap_xy(time: np.ndarray, accel: np.ndarray) -> np.ndarray:
     coeffs = _second_derivative_filter(win, poly, round(dt, 12))
     # edges: hold the end values (the derivative there is of the fitted interior)
     d2 = convolve1d(accel[:, :2], coeffs, axis=0, mode="nearest")
-    return np.linalg.norm(d2, axis=1)
+    return row_norms(d2)
 
 
 def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarray) -> np.ndarray:
@@ -89,7 +104,7 @@ def reference_snap_xy(time: np.ndarray, path_times: np.ndarray, paths: np.ndarra
     # snap of each sample's plan in force; the jumps between phases and plans have no
     # finite snap and are not part of it (after t_f the reference has none)
     values, _ = evaluate_paths(paths[idx], np.asarray(time, dtype=np.float64)[:, None], n_deriv=5)
-    return np.linalg.norm(values[:, 0, 4, :2], axis=1)
+    return row_norms(values[:, 0, 4, :2])
 
 
 def first_plan_arrival(path: np.ndarray, r_dock: float, *, samples: int = 4000) -> float:
@@ -102,17 +117,27 @@ def first_plan_arrival(path: np.ndarray, r_dock: float, *, samples: int = 4000) 
     t0, t_f = float(row[0]), float(row[2])
     t = np.linspace(0.0, t_f, samples)
     pos = evaluate_paths(row[None], t, relative=True)[0][0, :, 0]
-    dock = row[3:6][None, :] + row[6:9][None, :] * t[:, None]
-    d = np.linalg.norm(pos - dock, axis=1)
-    inside = np.flatnonzero(d <= r_dock)
-    if not inside.size:
-        return t0 + t_f
-    k = int(inside[0])
-    if k == 0:
-        return t0
-    # linear interpolation of the crossing between samples k−1 and k
-    frac = (d[k - 1] - r_dock) / max(d[k - 1] - d[k], 1e-300)
-    return t0 + float(t[k - 1] + frac * (t[k] - t[k - 1]))
+    return _first_arrival(pos, row, t, r_dock, t0, t_f)
+
+
+@njit(cache=True)
+def _first_arrival(pos: np.ndarray, row: np.ndarray, t: np.ndarray, r_dock: float, t0: float, t_f: float) -> float:
+    """`first_plan_arrival` from the sampled positions ``pos`` (m, (M, 3)) at times ``t``."""
+    d_prev = 0.0
+    for k in range(t.shape[0]):
+        s = 0.0
+        for a in range(3):
+            e = pos[k, a] - (row[3 + a] + row[6 + a] * t[k])
+            s = e * e if a == 0 else s + e * e
+        d = math.sqrt(s)
+        if d <= r_dock:
+            if k == 0:
+                return t0
+            # linear interpolation of the crossing between samples k−1 and k
+            frac = (d_prev - r_dock) / max(d_prev - d, 1e-300)
+            return t0 + (t[k - 1] + frac * (t[k] - t[k - 1]))
+        d_prev = d
+    return t0 + t_f
 
 
 def approach_angle(rel_position: np.ndarray, leader_velocity: np.ndarray) -> float:
@@ -186,7 +211,7 @@ def run_metrics(
     snap_ref = reference_snap_xy(time, path_times, paths) if len(path_times) else np.zeros(n)
     docked = end == END_DOCKED
     reached = end in (END_DOCKED, END_COLLISION)
-    err = np.linalg.norm(follower_p - ref_p, axis=1) if n else np.zeros(0)
+    err = row_norms(follower_p - ref_p) if n else np.zeros(0)
     contact = float(np.linalg.norm(contact_velocity)) if reached else math.nan
     pvf = math.nan
     if docked and len(paths):
@@ -210,8 +235,8 @@ def run_metrics(
         "tracking_max": float(np.max(err)) if n else 0.0,
         "time_at_tilt_limit": float(np.count_nonzero(tilt_cmd >= max_tilt * (1.0 - 1e-9)) * control_period),
         "jerk_rms_flown": opt(jerk_rms),
-        "peak_speed": float(np.max(np.linalg.norm(follower_v, axis=1))) if n else 0.0,
-        "peak_accel": float(np.max(np.linalg.norm(follower_a, axis=1))) if n else 0.0,
+        "peak_speed": float(np.max(row_norms(follower_v))) if n else 0.0,
+        "peak_accel": float(np.max(row_norms(follower_a))) if n else 0.0,
         "peak_tilt_deg": math.degrees(float(np.max(tilt))) if n else 0.0,
         "snap_xy_flown": float(np.mean(snap_flown)) if n else 0.0,
         "snap_filter_hz": snap_filter_bandwidth(round(dt, 12)) if dt > 0 else None,
