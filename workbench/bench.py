@@ -71,7 +71,8 @@ def _smooth_warm_batch(order: int, n: int, rng: np.random.Generator) -> tuple[tu
 
 
 def bench_smooth(quick: bool) -> dict:
-    """Smooth planner throughput on one core, orders 2 and 3, at 10³ and 10⁵ hypotheses.
+    """Smooth planner throughput on one core, orders 2 and 3, at 10³ and 10⁵ hypotheses
+    (and order 3 at 10⁵ with the rows split over every CPU, ``smooth_hyp_per_s_all_cpus``).
 
     Cold: the global search over the free times, hypotheses as in the order-1 section
     (uniform within ±40 m, ±6 m/s, follower hovering at the origin).  Warm: a re-plan from
@@ -82,6 +83,7 @@ def bench_smooth(quick: bool) -> dict:
 
     rng = np.random.default_rng(0)
     out: dict[str, dict[str, dict[str, float]]] = {"cold": {}, "warm": {}}
+    on_all: dict[str, float] = {}
     for order in (2, 3):
         kw: dict[str, Any] = dict(w1=1.5, w2=1.8, r_s=1.5, order=order, c2=0.3 if order == 2 else 0.0,
                                   c3=1.0 if order == 3 else 0.0)
@@ -91,13 +93,17 @@ def bench_smooth(quick: bool) -> dict:
             repeats = 1 if quick else (10 if n <= 10**3 else 2)
             leaders = rng.uniform(-40.0, 40.0, size=(n, 3))
             vels = rng.uniform(-6.0, 6.0, size=(n, 3))
-            cold[str(n)] = n / _best_time(functools.partial(plan_smooth, (0.0, 0.0, 0.0), leaders, vels, **kw),
-                                          repeats)
+            cold[str(n)] = n / _best_time(functools.partial(plan_smooth, (0.0, 0.0, 0.0), leaders, vels,
+                                                            parallel=False, **kw), repeats)
             args, wkw = _smooth_warm_batch(order, n, rng)
-            warm[str(n)] = n / _best_time(functools.partial(plan_smooth, *args, **wkw), repeats)
+            warm[str(n)] = n / _best_time(functools.partial(plan_smooth, *args, parallel=False, **wkw), repeats)
+            if order == 3 and n == 10**5:  # the same batches split over every CPU, as missions plan them
+                on_all["cold"] = n / _best_time(functools.partial(plan_smooth, (0.0, 0.0, 0.0), leaders, vels,
+                                                                  parallel=True, **kw), repeats)
+                on_all["warm"] = n / _best_time(functools.partial(plan_smooth, *args, parallel=True, **wkw), repeats)
         out["cold"][str(order)] = cold
         out["warm"][str(order)] = warm
-    return {"smooth_hyp_per_s": out}
+    return {"smooth_hyp_per_s": out, "smooth_hyp_per_s_all_cpus": on_all}
 
 
 def _batch_scenarios() -> tuple[Any, Any]:
