@@ -201,10 +201,12 @@ def _plan_kernel(
         # 2-D index, or a branch on the mode, would keep the compiler from vectorising
         lb = leaders[i0:i0 + m]
         vb = leader_vels[i0:i0 + m]
-        for j in range(m):
-            fi = (i0 + j) * follower_stride  # 0: one follower for all hypotheses; 1: one per hypothesis
-            fx_b[j], fy_b[j], fz_b[j] = follower[fi, 0], follower[fi, 1], follower[fi, 2]
-            fvx_b[j], fvy_b[j], fvz_b[j] = follower_vel[fi, 0], follower_vel[fi, 1], follower_vel[fi, 2]
+        # one follower for all hypotheses (stride 0): its block was filled once, below
+        if follower_stride or i0 == 0:
+            for j in range(nb if follower_stride == 0 else m):
+                fi = (i0 + j) * follower_stride
+                fx_b[j], fy_b[j], fz_b[j] = follower[fi, 0], follower[fi, 1], follower[fi, 2]
+                fvx_b[j], fvy_b[j], fvz_b[j] = follower_vel[fi, 0], follower_vel[fi, 1], follower_vel[fi, 2]
         if behind:
             for j in range(m):
                 vx, vy, vz = vb[j, 0], vb[j, 1], vb[j, 2]
@@ -214,15 +216,11 @@ def _plan_kernel(
                 ax_b[j] = vx / vn if moving else 0.0
                 ay_b[j] = vy / vn if moving else 0.0
                 az_b[j] = vz / vn if moving else 0.0
-        elif not los:
-            for j in range(m):
+        elif approach_stride or i0 == 0:  # one shared vector (or los, which reads none): filled once
+            for j in range(nb if approach_stride == 0 else m):
                 ai = (i0 + j) * approach_stride
                 ax_b[j], ay_b[j], az_b[j] = approach_vec[ai, 0], approach_vec[ai, 1], approach_vec[ai, 2]
                 dok_b[j] = True
-        else:
-            for j in range(m):
-                dok_b[j] = True
-                ax_b[j], ay_b[j], az_b[j] = 0.0, 0.0, 0.0
         # --- pass 1: geometry, the approach direction, the safety point, u0 ---
         for j in range(m):
             lx, ly, lz = lb[j, 0], lb[j, 1], lb[j, 2]
