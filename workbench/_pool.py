@@ -11,13 +11,25 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any
 
 import numpy as np
 
 _POOL: ThreadPoolExecutor | None = None
 _LOCK = threading.Lock()
+
+
+def _forget_in_child() -> None:
+    # a forked child has none of the parent's threads: a pool inherited from it would queue
+    # work that never runs, so the child makes its own on first use
+    global _POOL, _LOCK
+    _POOL = None
+    _LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_in_child)
 
 
 def shared_pool() -> ThreadPoolExecutor:
@@ -53,5 +65,8 @@ def run_blocks(job: Callable[[int, int], Any], blocks: Sequence[tuple[int, int]]
         if blocks:
             job(*blocks[0])
     finally:
-        for fut in futures:
-            fut.result()
+        # every block finishes before anything is raised: a caller's arrays must not be
+        # written to after it has moved on
+        wait(futures)
+    for fut in futures:
+        fut.result()
