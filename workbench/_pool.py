@@ -37,7 +37,7 @@ def shared_pool() -> ThreadPoolExecutor:
     global _POOL
     with _LOCK:
         if _POOL is None:
-            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="workbench")
+            _POOL = ThreadPoolExecutor(max_workers=cpu_count(), thread_name_prefix="workbench")
         return _POOL
 
 
@@ -58,7 +58,9 @@ def row_blocks(n: int, workers: int) -> list[tuple[int, int]]:
 def run_blocks(job: Callable[[int, int], Any], blocks: Sequence[tuple[int, int]]) -> None:
     """``job(a, b)`` for every block: the first on this thread, the others on the pool.
 
-    Every job is waited for, and the first exception any of them raised is raised here.
+    Every job is waited for before this returns or raises; an exception of the first
+    block, else of the first other block that raised one, is raised here.  A job must not
+    call `run_blocks` itself (it would wait for work queued behind it).
     """
     futures = [shared_pool().submit(job, a, b) for a, b in blocks[1:]]
     try:
