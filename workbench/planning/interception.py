@@ -117,9 +117,6 @@ def blank_row(
         clear_row(packed[i], t0)
 
 
-_BLOCK = 256  # rows per pass: the scratch columns of a block stay in L1
-
-
 @njit(cache=True, error_model="numpy")
 def _plan_kernel(
     follower: np.ndarray,
@@ -144,230 +141,175 @@ def _plan_kernel(
     packed: np.ndarray,
     write_paths: bool,
 ) -> None:
-    # The rows are planned a block at a time in passes: branch-free arithmetic passes the
-    # compiler can turn into SIMD code (sqrt and division are most of the arithmetic), and
-    # scalar passes for asinh and atan2, which have no vector form here (libm; numba's
-    # SVML path needs an llvmlite built with it).  Passes 3 and the `behind` direction
-    # vectorise; pass 1 touches too many arrays for the run-time overlap checks LLVM will
-    # emit and stays scalar.  ~6 % faster than one loop per row, measured; every operation
-    # is the one that loop does, in the same order, so the results are bit for bit those
-    # of the row-by-row reference kept in the tests.
     n = leaders.shape[0]
     sqrt_q = math.sqrt(q)
     sqrt_w1 = math.sqrt(w1)
     sqrt_w2 = math.sqrt(w2)
     c = math.sqrt(w1 / q)
     sqrt_q_w1 = math.sqrt(q / w1)
-    consts_finite = math.isfinite(c) and math.isfinite(sqrt_q)
     vmax, amax, tiltmax, thrmax, jumpmax = limits[0], limits[1], limits[2], limits[3], limits[4]
-    ox, oy, oz = offset[0], offset[1], offset[2]
-    los = approach_mode == _APPROACH_LOS
-    behind = approach_mode == _APPROACH_BEHIND
-    inside_allowed = not exact_inside
-    nb = _BLOCK
-    # per-row scratch of one block
-    sep_b = np.empty(nb)
-    ok_b = np.empty(nb, dtype=np.bool_)
-    in_b = np.empty(nb, dtype=np.bool_)
-    sx_b = np.empty(nb)
-    sy_b = np.empty(nb)
-    sz_b = np.empty(nb)
-    ux_b = np.empty(nb)
-    uy_b = np.empty(nb)
-    uz_b = np.empty(nb)
-    u0_b = np.empty(nb)
-    v2x_b = np.empty(nb)
-    v2y_b = np.empty(nb)
-    v2z_b = np.empty(nb)
-    arg_b = np.empty(nb)  # asinh's argument, then a = √q t_i
-    axy_b = np.empty(nb)
-    azz_b = np.empty(nb)
-    fx_b, fy_b, fz_b = np.empty(nb), np.empty(nb), np.empty(nb)
-    fvx_b, fvy_b, fvz_b = np.empty(nb), np.empty(nb), np.empty(nb)
-    ax_b, ay_b, az_b = np.empty(nb), np.empty(nb), np.empty(nb)
-    dok_b = np.empty(nb, dtype=np.bool_)
-    out_b = np.empty((_NCOL, nb))
-    flag_b = np.empty(nb, dtype=np.int8)
-    fin_b = np.empty(nb, dtype=np.bool_)
-    # the path packer's arguments, filled only for rows it packs
-    dock0 = np.empty(3)
+    e0 = np.empty(3)
+    d = np.empty(3)
     s = np.empty(3)
     uh = np.empty(3)
+    p2 = np.empty(3)
     v2 = np.empty(3)
-    for i0 in range(0, n, nb):
-        m = min(nb, n - i0)
-        # the follower state (shared or per row) and the approach direction (when it does
-        # not depend on the separation) into the block's scratch first: a strided or offset
-        # 2-D index, or a branch on the mode, would keep the compiler from vectorising
-        lb = leaders[i0:i0 + m]
-        vb = leader_vels[i0:i0 + m]
-        # one follower for all hypotheses (stride 0): its block was filled once, below
-        if follower_stride or i0 == 0:
-            for j in range(nb if follower_stride == 0 else m):
-                fi = (i0 + j) * follower_stride
-                fx_b[j], fy_b[j], fz_b[j] = follower[fi, 0], follower[fi, 1], follower[fi, 2]
-                fvx_b[j], fvy_b[j], fvz_b[j] = follower_vel[fi, 0], follower_vel[fi, 1], follower_vel[fi, 2]
-        if behind:
-            for j in range(m):
-                vx, vy, vz = vb[j, 0], vb[j, 1], vb[j, 2]
-                vn = math.sqrt(vx ** 2 + vy ** 2 + vz ** 2)
-                moving = vn > 1e-9
-                dok_b[j] = moving  # "behind" is undefined for a hovering leader
-                ax_b[j] = vx / vn if moving else 0.0
-                ay_b[j] = vy / vn if moving else 0.0
-                az_b[j] = vz / vn if moving else 0.0
-        elif approach_stride or i0 == 0:  # one shared vector (or los, which reads none): filled once
-            for j in range(nb if approach_stride == 0 else m):
-                ai = (i0 + j) * approach_stride
-                ax_b[j], ay_b[j], az_b[j] = approach_vec[ai, 0], approach_vec[ai, 1], approach_vec[ai, 2]
-                dok_b[j] = True
-        # --- pass 1: geometry, the approach direction, the safety point, u0 ---
-        for j in range(m):
-            lx, ly, lz = lb[j, 0], lb[j, 1], lb[j, 2]
-            vx, vy, vz = vb[j, 0], vb[j, 1], vb[j, 2]
-            # `&` and `|` rather than `and` and `or`: no branches, so the loop vectorises
-            ok = (
-                math.isfinite(lx) & math.isfinite(ly) & math.isfinite(lz)
-                & math.isfinite(vx) & math.isfinite(vy) & math.isfinite(vz) & dok_b[j]
-            )
-            ex = fx_b[j] - (lx + ox)
-            ey = fy_b[j] - (ly + oy)
-            ez = fz_b[j] - (lz + oz)
-            sep = math.sqrt(ex * ex + ey * ey + ez * ez)
-            # approach direction d̂, the direction the follower moves relative to the leader:
-            # along the line of sight, or the one prepared above
-            pos = sep > 0.0
-            dx = (-ex / sep if pos else 0.0) if los else ax_b[j]
-            dy = (-ey / sep if pos else 0.0) if los else ay_b[j]
-            dz = (-ez / sep if pos else 0.0) if los else az_b[j]
-            ok_b[j] = ok & math.isfinite(sep)
-            # a zero separation has no approach direction; it needs none (t_f = 0)
-            inside = ((sep <= r_s) & inside_allowed) | (los & (sep == 0.0))
-            in_b[j] = inside
-            sep_b[j] = sep
-            # outside: s = −R_s d̂, u0 = e0 − s; inside: s = e0 and the path flies straight in
-            sx = ex if inside else -r_s * dx
-            sy = ey if inside else -r_s * dy
-            sz = ez if inside else -r_s * dz
-            sx_b[j] = sx
-            sy_b[j] = sy
-            sz_b[j] = sz
-            pos = sep > 0.0
-            v2x_b[j] = (-ex / sep * sqrt_w2 if pos else 0.0) if inside else dx * sqrt_w2
-            v2y_b[j] = (-ey / sep * sqrt_w2 if pos else 0.0) if inside else dy * sqrt_w2
-            v2z_b[j] = (-ez / sep * sqrt_w2 if pos else 0.0) if inside else dz * sqrt_w2
-            ux, uy, uz = ex - sx, ey - sy, ez - sz
-            u0n = math.sqrt(ux * ux + uy * uy + uz * uz)
-            big = (u0n > 0.0) & ~inside
-            ux_b[j] = ux / u0n if big else 0.0
-            uy_b[j] = uy / u0n if big else 0.0
-            uz_b[j] = uz / u0n if big else 0.0
-            u0n = 0.0 if inside else u0n
-            u0_b[j] = u0n
-            arg_b[j] = u0n * sqrt_q_w1
-        # --- pass 2 (scalar): a = √q t_i from sinh(√q t_i) = |u0| √(q/w1) ---
-        for j in range(m):
-            if not in_b[j]:
-                arg_b[j] = math.asinh(arg_b[j])
-        # --- pass 3 (SIMD): times, cost, snap norms, peaks, jumps ---
-        for j in range(m):
-            inside = in_b[j]
-            sep = sep_b[j]
-            u0n = u0_b[j]
-            ux, uy, uz = ux_b[j], uy_b[j], uz_b[j]
-            v2x, v2y, v2z = v2x_b[j], v2y_b[j], v2z_b[j]
-            t_i = 0.0 if inside else arg_b[j] / sqrt_q
-            t_f = sep / sqrt_w2 if inside else t_i + r_s / sqrt_w2
+    dock0 = np.empty(3)
+    for i in range(n):
+        ok_input = True
+        fi = i * follower_stride  # 0: one follower for all hypotheses; 1: one per hypothesis
+        for k in range(3):
+            dk = leaders[i, k] + offset[k]
+            e0[k] = follower[fi, k] - dk
+            if not (math.isfinite(leaders[i, k]) and math.isfinite(leader_vels[i, k])):
+                ok_input = False
+        sep = math.sqrt(e0[0] * e0[0] + e0[1] * e0[1] + e0[2] * e0[2])
+        # approach direction d̂: the direction the follower moves relative to the leader
+        if approach_mode == _APPROACH_LOS:
+            if sep > 0.0:
+                for k in range(3):
+                    d[k] = -e0[k] / sep
+            else:
+                d[0] = 0.0
+                d[1] = 0.0
+                d[2] = 0.0
+        elif approach_mode == _APPROACH_BEHIND:
+            vn = math.sqrt(leader_vels[i, 0] ** 2 + leader_vels[i, 1] ** 2 + leader_vels[i, 2] ** 2)
+            if vn > 1e-9:
+                for k in range(3):
+                    d[k] = leader_vels[i, k] / vn
+            else:
+                ok_input = False  # "behind" is undefined for a hovering leader
+        else:
+            ai = i * approach_stride
+            for k in range(3):
+                d[k] = approach_vec[ai, k]
+        if not ok_input or not math.isfinite(sep):
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
+            continue
+        inside = sep <= r_s and not exact_inside
+        # a zero separation has no approach direction; it needs none (t_f = 0)
+        if approach_mode == _APPROACH_LOS and sep == 0.0:
+            inside = True
+        if inside:
+            t_i = 0.0
+            u0n = 0.0
+            t_f = sep / sqrt_w2
+            cost = 2.0 * sep * sqrt_w2
+            for k in range(3):
+                s[k] = e0[k]
+                uh[k] = 0.0
+                p2[k] = e0[k]
+                v2[k] = -e0[k] / sep * sqrt_w2 if sep > 0.0 else 0.0
+            status[i] = STATUS_INSIDE
+        else:
+            for k in range(3):
+                s[k] = -r_s * d[k]
+                p2[k] = s[k]
+                v2[k] = d[k] * sqrt_w2
+            u0n = 0.0
+            for k in range(3):
+                uk = e0[k] - s[k]
+                uh[k] = uk
+                u0n += uk * uk
+            u0n = math.sqrt(u0n)
+            if u0n > 0.0:
+                for k in range(3):
+                    uh[k] /= u0n
+            else:
+                for k in range(3):
+                    uh[k] = 0.0
+            a = math.asinh(u0n * sqrt_q_w1)  # sinh(√q t_i) = |u0| √(q/w1)
+            t_i = a / sqrt_q
+            t_f = t_i + r_s / sqrt_w2
             # √q|u0|² coth(a) = |u0| √(w1 + q|u0|²): no 0/0 at u0 = 0
-            cost_out = w1 * t_i + u0n * math.sqrt(w1 + q * u0n * u0n) + 2.0 * r_s * sqrt_w2
-            cost = 2.0 * sep * sqrt_w2 if inside else cost_out
-            # snap norms over the smooth parts (phase 2 has none)
-            a = sqrt_q * t_i
-            sinh_a = u0n * sqrt_q_w1
-            x2 = sinh_a * sinh_a
-            # ρ0 = √(w1 + q|u0|²) is the initial relative speed; cosh a = ρ0/√w1
-            rho0 = math.sqrt(w1 + q * u0n * u0n)
-            cosh_a = rho0 / sqrt_w1
-            snap_sq = q * q * sqrt_q * w1 * _half_sinh2_minus(a, sinh_a, cosh_a)
-            # q^{3/2}|u0| tanh(a/2) = q √w1 (cosh a − 1), written with no cancellation
-            snap_l1 = q * sqrt_w1 * x2 / (cosh_a + 1.0)
-            # phase-1 relative velocity is −û·ρ with ρ ∈ [√w1, √(w1+q|u0|²)]; |V − ûρ|² is
-            # convex in ρ, so the peak is at an end of that interval
-            vx, vy, vz = vb[j, 0], vb[j, 1], vb[j, 2]
-            vdotu = vx * ux + vy * uy + vz * uz
-            vv = vx * vx + vy * vy + vz * vz
-            wx, wy, wz = vx + v2x, vy + v2y, vz + v2z
-            peak_speed = math.sqrt(wx * wx + wy * wy + wz * wz)
-            phase1 = t_i > 0.0
+            cost = w1 * t_i + u0n * math.sqrt(w1 + q * u0n * u0n) + 2.0 * r_s * sqrt_w2
+            status[i] = STATUS_OK
+        # --- snap norms over the smooth parts (phase 2 has none) ---
+        a = sqrt_q * t_i
+        sinh_a = u0n * sqrt_q_w1
+        x2 = sinh_a * sinh_a
+        # ρ0 = √(w1 + q|u0|²) is the initial relative speed; cosh a = ρ0/√w1
+        rho0 = math.sqrt(w1 + q * u0n * u0n)
+        cosh_a = rho0 / sqrt_w1
+        snap_sq = q * q * sqrt_q * w1 * _half_sinh2_minus(a, sinh_a, cosh_a)
+        snap_l2 = math.sqrt(snap_sq)
+        # q^{3/2}|u0| tanh(a/2) = q √w1 (cosh a − 1), written with no cancellation
+        snap_l1 = q * sqrt_w1 * x2 / (cosh_a + 1.0)
+        # --- feasibility, closed form ---
+        # phase-1 relative velocity is −û·ρ with ρ ∈ [√w1, √(w1+q|u0|²)]; |V − ûρ|² is
+        # convex in ρ, so the peak is at an end of that interval
+        vdotu = 0.0
+        vv = 0.0
+        vv2 = 0.0
+        for k in range(3):
+            vdotu += leader_vels[i, k] * uh[k]
+            vv += leader_vels[i, k] * leader_vels[i, k]
+            vk = leader_vels[i, k] + v2[k]
+            vv2 += vk * vk
+        peak_speed = math.sqrt(vv2)
+        if t_i > 0.0:
             sp0 = math.sqrt(max(vv - 2.0 * rho0 * vdotu + rho0 * rho0, 0.0))
             spi = math.sqrt(max(vv - 2.0 * sqrt_w1 * vdotu + w1, 0.0))
-            peak_speed = max(peak_speed, sp0, spi) if phase1 else peak_speed
-            # acceleration q·u is largest at t = 0, along û; the tilt and the specific thrust
-            # grow monotonically with its magnitude, so t = 0 is the worst instant too
-            peak_acc = q * u0n
-            a_xy = peak_acc * math.sqrt(ux * ux + uy * uy)
-            a_z = peak_acc * uz + GRAVITY
-            axy_b[j] = a_xy
-            azz_b[j] = a_z
-            peak_thr = math.sqrt(a_xy * a_xy + a_z * a_z)
-            # jumps the tracking controller has to absorb
-            fvx, fvy, fvz = fvx_b[j], fvy_b[j], fvz_b[j]
-            jx, jy, jz = v2x + ux * sqrt_w1, v2y + uy * sqrt_w1, v2z + uz * sqrt_w1
-            jump_i = math.sqrt(jx * jx + jy * jy + jz * jz) if phase1 else 0.0
-            bx = (vx - ux * rho0) - fvx if phase1 else wx - fvx
-            by = (vy - uy * rho0) - fvy if phase1 else wy - fvy
-            bz = (vz - uz * rho0) - fvz if phase1 else wz - fvz
-            jump0 = math.sqrt(bx * bx + by * by + bz * bz)
-            v0rel = rho0 if phase1 else math.sqrt(v2x ** 2 + v2y ** 2 + v2z ** 2)
-            jerk_i = q * sqrt_w1 if phase1 else 0.0
-            snap_l2 = math.sqrt(snap_sq)
-            flags = FEASIBLE
-            flags |= INFEASIBLE_SPEED if peak_speed > vmax else 0
-            flags |= INFEASIBLE_ACCEL if peak_acc > amax else 0
-            flags |= INFEASIBLE_THRUST if peak_thr > thrmax else 0
-            flags |= INFEASIBLE_START_JUMP if jump0 > jumpmax else 0
-            flag_b[j] = flags
-            fin_b[j] = (
-                math.isfinite(t_i) & math.isfinite(t_f) & math.isfinite(cost)
-                & math.isfinite(snap_l2) & math.isfinite(snap_l1) & math.isfinite(peak_speed)
-                & math.isfinite(peak_acc) & math.isfinite(peak_thr) & math.isfinite(jump0)
-                & math.isfinite(jump_i) & math.isfinite(jerk_i) & math.isfinite(v0rel)
-            )
-            out_b[_C_TI, j] = t_i
-            out_b[_C_TF, j] = t_f
-            out_b[_C_COST, j] = cost
-            out_b[_C_SNAP2, j] = snap_l2
-            out_b[_C_SNAP1, j] = snap_l1
-            out_b[_C_VMAX, j] = peak_speed
-            out_b[_C_AMAX, j] = peak_acc
-            out_b[_C_THRUST, j] = peak_thr
-            out_b[_C_JUMP0, j] = jump0
-            out_b[_C_JUMPI, j] = jump_i
-            out_b[_C_JERKI, j] = jerk_i
-            out_b[_C_V0REL, j] = v0rel
-            out_b[_C_SEP, j] = sep
-        # --- pass 4 (scalar): tilt, the rows written out, paths ---
-        for j in range(m):
-            i = i0 + j
-            tilt = math.atan2(axy_b[j], azz_b[j])
-            if not (ok_b[j] and fin_b[j] and consts_finite and math.isfinite(tilt)):
-                # bad input, or overflow on absurd input: never hand out inf/NaN paths
-                blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
-                continue
-            row = summary[i]
-            for col in range(_NCOL):
-                row[col] = out_b[col, j]
-            row[_C_TILT] = tilt
-            status[i] = STATUS_INSIDE if in_b[j] else STATUS_OK
-            feas[i] = flag_b[j] | (INFEASIBLE_TILT if tilt > tiltmax else 0)
-            if write_paths:
-                lx, ly, lz = leaders[i, 0], leaders[i, 1], leaders[i, 2]
-                dock0[0], dock0[1], dock0[2] = lx + ox, ly + oy, lz + oz
-                s[0], s[1], s[2] = sx_b[j], sy_b[j], sz_b[j]
-                uh[0], uh[1], uh[2] = ux_b[j], uy_b[j], uz_b[j]
-                v2[0], v2[1], v2[2] = v2x_b[j], v2y_b[j], v2z_b[j]
-                t_i = out_b[_C_TI, j]
-                pack_order1(packed[i], t0, t_i, out_b[_C_TF, j], dock0, leader_vels[i], s, uh, c, sqrt_q, s, v2)
+            peak_speed = max(peak_speed, sp0, spi)
+        # acceleration q·u is largest at t = 0, along û; the tilt and the specific thrust
+        # grow monotonically with its magnitude, so t = 0 is the worst instant too
+        peak_acc = q * u0n
+        a_xy = peak_acc * math.sqrt(uh[0] * uh[0] + uh[1] * uh[1])
+        a_z = peak_acc * uh[2] + GRAVITY
+        peak_tilt = math.atan2(a_xy, a_z)
+        peak_thr = math.sqrt(a_xy * a_xy + a_z * a_z)
+        flags = FEASIBLE
+        if peak_speed > vmax:
+            flags |= INFEASIBLE_SPEED
+        if peak_acc > amax:
+            flags |= INFEASIBLE_ACCEL
+        if peak_tilt > tiltmax:
+            flags |= INFEASIBLE_TILT
+        if peak_thr > thrmax:
+            flags |= INFEASIBLE_THRUST
+        # --- jumps the tracking controller has to absorb ---
+        j0 = 0.0
+        ji = 0.0
+        for k in range(3):
+            if t_i > 0.0:
+                vstart = leader_vels[i, k] - uh[k] * rho0
+                jk = v2[k] + uh[k] * sqrt_w1
+                ji += jk * jk
+            else:
+                vstart = leader_vels[i, k] + v2[k]
+            dv = vstart - follower_vel[fi, k]
+            j0 += dv * dv
+        if math.sqrt(j0) > jumpmax:
+            flags |= INFEASIBLE_START_JUMP
+        v0rel = rho0 if t_i > 0.0 else math.sqrt(v2[0] ** 2 + v2[1] ** 2 + v2[2] ** 2)
+        summary[i, _C_TI] = t_i
+        summary[i, _C_TF] = t_f
+        summary[i, _C_COST] = cost
+        summary[i, _C_SNAP2] = snap_l2
+        summary[i, _C_SNAP1] = snap_l1
+        summary[i, _C_VMAX] = peak_speed
+        summary[i, _C_AMAX] = peak_acc
+        summary[i, _C_TILT] = peak_tilt
+        summary[i, _C_THRUST] = peak_thr
+        summary[i, _C_JUMP0] = math.sqrt(j0)
+        summary[i, _C_JUMPI] = math.sqrt(ji)
+        summary[i, _C_JERKI] = q * sqrt_w1 if t_i > 0.0 else 0.0
+        summary[i, _C_V0REL] = v0rel
+        summary[i, _C_SEP] = sep
+        finite = math.isfinite(c) and math.isfinite(sqrt_q)
+        for col in range(_NCOL):
+            if not math.isfinite(summary[i, col]):
+                finite = False
+        if not finite:
+            # overflow on absurd inputs: never hand out inf/NaN paths
+            blank_row(i, STATUS_INVALID, status, feas, summary, packed, write_paths, t0)
+            continue
+        feas[i] = flags
+        if write_paths:
+            for k in range(3):
+                dock0[k] = leaders[i, k] + offset[k]
+            pack_order1(packed[i], t0, t_i, t_f, dock0, leader_vels[i], s, uh, c, sqrt_q, p2, v2)
 
 
 def _as_vec3(name: str, value: object) -> np.ndarray:
