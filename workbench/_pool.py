@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from workbench.errors import ParameterError
+
 _POOL: ThreadPoolExecutor | None = None
 _LOCK = threading.Lock()
 
@@ -47,6 +49,18 @@ def cpu_count() -> int:
         return max(len(os.sched_getaffinity(0)), 1)
     except AttributeError:  # not on Linux
         return os.cpu_count() or 1
+
+
+def use_threads(parallel: bool | str, n: int, min_rows: int) -> bool:
+    """A ``parallel`` option resolved: ``"auto"`` means from ``min_rows`` rows (runs,
+    hypotheses) on, below which starting threads costs more than it saves.
+
+    Raises:
+        ParameterError: ``parallel`` is not ``"auto"``, True or False.
+    """
+    if parallel not in ("auto", True, False):
+        raise ParameterError("parallel", parallel, "'auto', True or False")
+    return n >= min_rows if parallel == "auto" else bool(parallel)
 
 
 def row_blocks(n: int, workers: int) -> list[tuple[int, int]]:

@@ -43,6 +43,7 @@ from typing import Protocol
 import numpy as np
 from numba import get_num_threads, njit, prange
 
+from workbench._pool import use_threads
 from workbench.errors import ParameterError, require_in, require_int, require_nonneg_finite
 
 __all__ = ["ParticleEstimator", "HypothesisParams", "HypothesisSet", "hypothesis_set", "select_hypotheses"]
@@ -319,7 +320,7 @@ def _run_kernel(
     """`_hypotheses_kernel` or, for batches of `PARALLEL_MIN_RUNS` runs or more, its threaded twin."""
     n_runs = soa.shape[0]
     pos, vel, wout, valid, n_l = outs
-    par = n_runs >= PARALLEL_MIN_RUNS if parallel == "auto" else bool(parallel)
+    par = use_threads(parallel, n_runs, PARALLEL_MIN_RUNS)
     if par and n_runs > 1:
         # a few blocks per thread even out runs of different cost
         blocks = min(n_runs, 4 * get_num_threads())
@@ -377,8 +378,7 @@ def select_hypotheses(
     ml = np.asarray(ml, dtype=np.float64)
     if ml.shape != (n_runs, 6):
         raise ParameterError("ml", ml.shape, f"shape ({n_runs}, 6)")
-    if parallel not in ("auto", True, False):
-        raise ParameterError("parallel", parallel, "'auto', True or False")
+    use_threads(parallel, n_runs, PARALLEL_MIN_RUNS)  # checked before any work
     return _select(soa, w, cnt, ml, prm.share, prm.n_l_max, float(resolution), prm.horizon, parallel=parallel)
 
 

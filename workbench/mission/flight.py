@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import ArrayLike
 
+from workbench._pool import use_threads
 from workbench.control.attitude import (
     C_BIAS,
     C_PITCH_D,
@@ -736,9 +737,7 @@ class FlightBatch:
         cap = _count_multiples(0, max(int(capacity_steps), 1), self.log_period)
         self._log = np.empty((r, cap, N_LOG))
         self.n_logged = 0
-        if parallel not in ("auto", True, False):
-            raise ParameterError("parallel", parallel, "'auto', True or False")
-        self.parallel = r >= PARALLEL_MIN_RUNS if parallel == "auto" else bool(parallel)
+        self.parallel = use_threads(parallel, r, PARALLEL_MIN_RUNS)
 
     @property
     def time(self) -> float:

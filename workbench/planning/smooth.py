@@ -78,7 +78,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from workbench import GRAVITY
-from workbench._pool import cpu_count, row_blocks, run_blocks
+from workbench._pool import cpu_count, row_blocks, run_blocks, use_threads
 from workbench.errors import ParameterError, require_finite, require_nonneg_finite, require_positive_finite
 from workbench.planning.interception import (
     _APPROACH_BEHIND,
@@ -2666,6 +2666,7 @@ def plan_smooth(
     if lp.shape != lv.shape:
         raise ParameterError("leader_velocities", f"array of shape {lv.shape}", f"shape {lp.shape} like leaders")
     n = lp.shape[0]
+    par = use_threads(parallel, n, PARALLEL_MIN_ROWS)
     f = _follower_rows("follower", follower, n)
     fv = _follower_rows("follower_velocity", follower_velocity, n)
     fa = _follower_rows("follower_accel", follower_accel, n)
@@ -2715,9 +2716,6 @@ def plan_smooth(
             summary[a:b], status[a:b], feas[a:b], packed[a:b] if paths else packed, paths,
         )
 
-    if parallel not in ("auto", True, False):
-        raise ParameterError("parallel", parallel, "'auto', True or False")
-    par = n >= PARALLEL_MIN_ROWS if parallel == "auto" else bool(parallel)
     run_blocks(block, row_blocks(n, cpu_count() if par else 1))
     return SmoothPlan(order=order, t0=t0, summary=summary, status=status, feasibility=feas,
                       packed=packed if paths else None)
