@@ -207,7 +207,7 @@ def test_the_reference_is_continuous_across_replans(order: int) -> None:
     checked = 0
     for r in range(batch.n_runs):
         times, rows = batch.path_times[r], batch.paths[r]
-        starts = {round(rec.t, 9): bool(rec.start_measured[r]) for rec in batch.records if rec.replan[r]}
+        starts = {round(rec.t, 9): bool(rec.start_measured[i]) for rec in batch.records if (i := rec.row(r)) >= 0}
         for k in range(1, len(rows)):
             t = float(times[k])
             if starts[round(t, 9)]:

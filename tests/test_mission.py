@@ -69,6 +69,50 @@ def test_same_seed_same_result_and_batch_equals_one_by_one() -> None:
         np.testing.assert_array_equal(one.log.follower_p[0], batch.log.follower_p[i, :n])
 
 
+def _record_fields(rec) -> dict:
+    """A record's arrays and the planner's figures, for bit-for-bit comparison."""
+    import dataclasses
+
+    out = {f.name: getattr(rec, f.name) for f in dataclasses.fields(rec) if f.name not in ("plan", "runs")}
+    if rec.plan is not None:
+        out.update({f"plan.{k}": v for k, v in vars(rec.plan).items() if isinstance(v, np.ndarray)})
+    return out
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_a_batch_records_each_run_as_its_own_mission_does(order: int) -> None:
+    # order 1 with the field defaults re-plans each run again as soon as its plan ends, so
+    # most re-plan instants of a batch are one run's: the record holds that run alone
+    s = Scenario().with_overrides(["mission.time_limit=12"]) if order == 1 else (
+        Scenario.load("default").with_overrides(["mission.time_limit=12"]))
+    seeds = np.array([3, 11, 42, 7])
+    batch = run_missions(s, seeds, candidate_runs=2)
+    sizes = [rec.selected.shape[0] for rec in batch.records]
+    if order == 1:
+        assert min(sizes) < len(seeds) and max(sizes) == len(seeds), sizes
+    for rec in batch.records:
+        assert rec.runs is not None and np.all(np.diff(rec.runs) > 0) and rec.runs.size == rec.selected.shape[0]
+        assert rec.replan.all()  # a record holds the runs that re-planned, no other
+        assert rec.paths.shape[0] == np.count_nonzero(rec.runs < 2)  # candidate paths of runs 0 and 1 only
+    for i, seed in enumerate(seeds):
+        one = run_missions(s, [int(seed)], candidate_runs=2)
+        mine = [rec.run(i) for rec in batch.records if rec.row(i) >= 0]
+        assert [r.t for r in mine] == [r.t for r in one.records]
+        assert sum(rec.row(i) < 0 for rec in batch.records) == len(batch.records) - len(mine)
+        for got, want in zip(mine, one.records):
+            a, b = _record_fields(got), _record_fields(want)
+            assert a.keys() == b.keys()
+            for k in a:
+                if k == "paths" and i >= 2:
+                    assert a[k].shape[0] == 0  # not kept for this run
+                    continue
+                np.testing.assert_array_equal(a[k], b[k], err_msg=f"run {i}, t = {got.t}, {k}")
+    if order == 1:
+        absent = next(rec for rec in batch.records if rec.row(0) < 0)
+        with pytest.raises(ValueError, match="run 0 did not re-plan"):
+            absent.run(0)
+
+
 def test_greedy_records_candidates_and_commits() -> None:
     s = Scenario().with_overrides(["mission.time_limit=20"])
     b = run_missions(s, record_particles=100)

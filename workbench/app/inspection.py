@@ -38,9 +38,22 @@ class CandidatePlan(Protocol):
     peak_thrust_accel: np.ndarray
 
 
-def _plan(rec: "ReplanRecord", run: int) -> CandidatePlan | None:
-    """The planner's output for run ``run``'s slots of a re-plan (either planner), or None."""
-    return cast("CandidatePlan | None", rec.candidate_plan(run))
+def _plan(rec: "ReplanRecord", row: int) -> CandidatePlan | None:
+    """The planner's output for the slots of row ``row`` of a re-plan (either planner), or None."""
+    return cast("CandidatePlan | None", rec.candidate_plan(row))
+
+
+def _row(batch: "MissionBatch", k: int, run: int) -> tuple["ReplanRecord", int]:
+    """Re-plan ``k``'s record and the row of run ``run`` in it.
+
+    Raises:
+        ValueError: Run ``run`` did not re-plan at re-plan ``k``.
+    """
+    rec = batch.records[k]
+    row = rec.row(run)
+    if row < 0:
+        raise ValueError(f"run {run} did not re-plan at re-plan #{k} (t = {rec.t:.2f} s)")
+    return rec, row
 
 
 def _limit_checks() -> list[tuple[int, str, str, str, str, float]]:
@@ -83,24 +96,24 @@ def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0)
     Args:
         batch: The mission.
         k: Re-plan index.
-        slot: The candidate's slot in the record (``ReplanRecord.leaders[run][slot]``).
+        slot: The candidate's slot in the record (``leaders[record.row(run)][slot]``).
         run: Which run.
     """
     from workbench.planning import STATUS_NAMES
 
-    rec = batch.records[k]
-    plan = _plan(rec, run)
+    rec, row = _row(batch, k, run)
+    plan = _plan(rec, row)
     sc = batch.scenario
-    sel = int(rec.selected[run])
-    mask = np.asarray(rec.candidate[run], dtype=bool)
-    w = np.asarray(rec.weights[run], dtype=np.float64)
+    sel = int(rec.selected[row])
+    mask = np.asarray(rec.candidate[row], dtype=bool)
+    w = np.asarray(rec.weights[row], dtype=np.float64)
     order = np.argsort(-np.where(mask, w, -np.inf), kind="stable")
     rank = int(np.flatnonzero(order == slot)[0]) + 1 if mask[slot] else None
-    pos = rec.leaders[run, slot]
-    vel = rec.leader_velocities[run, slot]
+    pos = rec.leaders[row, slot]
+    vel = rec.leader_velocities[row, slot]
     head = "**selected (flown)**" if slot == sel else "not selected"
     rows: list[tuple[str, str]] = [
-        ("re-plan", f"#{k} at t = {rec.t:.2f} s, {_MODES.get(int(rec.mode[run]), '?')}"),
+        ("re-plan", f"#{k} at t = {rec.t:.2f} s, {_MODES.get(int(rec.mode[row]), '?')}"),
         ("candidate", f"slot {slot}: {head}"),
         ("hypothesis", f"({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) m, "
                        f"v = ({vel[0]:.2f}, {vel[1]:.2f}, {vel[2]:.2f}) m/s"),
@@ -122,7 +135,7 @@ def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0)
         if sc.planner.jump_weight:
             rows.append(("jump term", f"{sc.planner.jump_weight:g} × {jump:.3g} m/s"))
         rows += [
-            ("COST", fmt(float(rec.cost[run, slot]), ".4g")),
+            ("COST", fmt(float(rec.cost[row, slot]), ".4g")),
             ("start jump", f"{jump:.3g} m/s (velocity change at the re-plan)"),
             ("separation", f"{float(plan.separation[slot]):.3f} m to the docking point"
                            + (" — inside R_s, straight in" if status == "inside" else "")),
@@ -136,14 +149,14 @@ def candidate_details(batch: "MissionBatch", k: int, slot: int, *, run: int = 0)
 
 def candidate_summary(batch: "MissionBatch", k: int, slot: int, *, run: int = 0) -> str:
     """One line: selected or not, t_i, t_f, snap, COST, feasibility (see `candidate_details`)."""
-    rec = batch.records[k]
-    plan = _plan(rec, run)
-    flown = "selected (flown)" if slot == int(rec.selected[run]) else "not selected"
+    rec, row = _row(batch, k, run)
+    plan = _plan(rec, row)
+    flown = "selected (flown)" if slot == int(rec.selected[row]) else "not selected"
     if plan is None:
-        return f"{flown}; COST {fmt(float(rec.cost[run, slot]), '.4g')}"
+        return f"{flown}; COST {fmt(float(rec.cost[row, slot]), '.4g')}"
     broken = broken_limits(plan, slot, _limits(batch))
     return (f"{flown}; t_i {plan.t_i[slot]:.2f} s, t_f {plan.t_f[slot]:.2f} s, ‖snap‖₂ {plan.snap_l2[slot]:.3g}, "
-            f"COST {fmt(float(rec.cost[run, slot]), '.4g')}, weight {rec.weights[run, slot]:.3g}; "
+            f"COST {fmt(float(rec.cost[row, slot]), '.4g')}, weight {rec.weights[row, slot]:.3g}; "
             + ("feasible" if not broken else "breaks " + "; ".join(broken)) + ". Details: Inspect.")
 
 
@@ -152,14 +165,18 @@ def replan_table(batch: "MissionBatch", *, run: int = 0, current: int | None = N
     lines = ["| # | t (s) | n_L | cand. | sel. | mode | cost | jump (m/s) | t_f (s) |",
              "|--:|--:|--:|--:|--:|:--|--:|--:|--:|"]
     for k, rec in enumerate(batch.records):
-        sel = int(rec.selected[run])
-        plan = _plan(rec, run)
-        cost = fmt(float(rec.cost[run, sel]), ".3g") if sel >= 0 else "–"
-        jump = fmt(float(plan.start_speed_jump[sel]), ".2f") if sel >= 0 and plan is not None else "–"
-        t_f = fmt(float(rec.t_f[run, sel]), ".2f") if sel >= 0 else "–"
+        row = rec.row(run)
         mark = "**▶**" if current == k else str(k)
-        mode = _MODES.get(int(rec.mode[run]), "?")
-        lines.append(f"| {mark} | {rec.t:.2f} | {int(rec.n_l[run])} | {int(np.sum(rec.candidate[run]))} | "
+        if row < 0:  # another run of the batch re-planned here
+            lines.append(f"| {mark} | {rec.t:.2f} | – | – | – | not re-planned | – | – | – |")
+            continue
+        sel = int(rec.selected[row])
+        plan = _plan(rec, row)
+        cost = fmt(float(rec.cost[row, sel]), ".3g") if sel >= 0 else "–"
+        jump = fmt(float(plan.start_speed_jump[sel]), ".2f") if sel >= 0 and plan is not None else "–"
+        t_f = fmt(float(rec.t_f[row, sel]), ".2f") if sel >= 0 else "–"
+        mode = _MODES.get(int(rec.mode[row]), "?")
+        lines.append(f"| {mark} | {rec.t:.2f} | {int(rec.n_l[row])} | {int(np.sum(rec.candidate[row]))} | "
                      f"{sel if sel >= 0 else '–'} | {mode} | {cost} | {jump} | {t_f} |")
     return "\n".join(lines)
 
@@ -194,19 +211,24 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
     inside: list[tuple[float, int, float]] = []
     infeasible: list[tuple[float, int, list[str]]] = []
     none: list[float] = []
+    n_replans = 0
     for rec in batch.records:
-        sel = int(rec.selected[run])
-        mode = int(rec.mode[run])
+        row = rec.row(run)
+        if row < 0:
+            continue
+        n_replans += 1
+        sel = int(rec.selected[row])
+        mode = int(rec.mode[row])
         if sel < 0:
-            if mode not in (4,) and bool(np.any(rec.candidate[run])):
+            if mode not in (4,) and bool(np.any(rec.candidate[row])):
                 none.append(rec.t)
             continue
-        plan = _plan(rec, run)
+        plan = _plan(rec, row)
         if plan is None:
             continue
         if int(plan.status[sel]) == STATUS_INSIDE and rec.t == batch.records[0].t:
             inside.append((rec.t, sel, float(plan.separation[sel])))
-        if bool(rec.all_infeasible[run]):
+        if bool(rec.all_infeasible[row]):
             infeasible.append((rec.t, sel, broken_limits(plan, sel, limits)))
     if inside:
         t, sel, sep = inside[0]
@@ -215,7 +237,7 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
                    "straight in with no phase 1.")
     if infeasible:
         t, sel, broken = infeasible[0]
-        more = f" ({len(infeasible)} of {len(batch.records)} re-plans)" if len(infeasible) > 1 else ""
+        more = f" ({len(infeasible)} of {n_replans} re-plans)" if len(infeasible) > 1 else ""
         what = "; ".join(broken) if broken else "a follower limit"
         out.append(f"At t = {t:.2f} s every candidate breaks a limit{more}; the least costly (hypothesis {sel}) "
                    f"is flown: {what}.")

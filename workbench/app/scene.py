@@ -94,7 +94,7 @@ class ReplanView:
 
     Attributes:
         t: Re-plan time, s.
-        slots: Record slot of each candidate (index into ``ReplanRecord.leaders[run]``), (m,).
+        slots: Record slot of each candidate (index into ``ReplanRecord.leaders[record.row(run)]``), (m,).
         hyp_pos, hyp_vel: The hypotheses planned to at ``t``, m and m/s, (m, 3).
         hyp_w: Their weights, (m,).
         paths: Their packed candidate paths, (m, PATH_SIZE).
@@ -242,16 +242,24 @@ class SceneData:
 
 
 def _replan_view(rec: "ReplanRecord", particles: tuple[np.ndarray, np.ndarray] | None, *, run: int) -> ReplanView:
-    mask = np.asarray(rec.candidate[run], dtype=bool)
+    """What run ``run`` considered at one re-plan (nothing when only other runs re-planned there)."""
+    row = rec.row(run)
+    if row >= 0:
+        mask = np.asarray(rec.candidate[row], dtype=bool)
+        hyp_pos, hyp_vel, hyp_w = rec.leaders[row][mask], rec.leader_velocities[row][mask], rec.weights[row][mask]
+        paths = np.asarray(rec.paths[row][mask], dtype=np.float64)
+        sel = int(rec.selected[row])
+    else:
+        mask = np.zeros(0, dtype=bool)
+        hyp_pos, hyp_vel, hyp_w = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        paths = np.zeros((0, rec.paths.shape[-1]))
+        sel = -1
     slots = np.flatnonzero(mask)
-    paths = np.asarray(rec.paths[run][mask], dtype=np.float64)
-    sel = int(rec.selected[run])
     where = np.flatnonzero(slots == sel)
     pos, w = particles if particles is not None else (np.zeros((0, 3)), np.zeros(0))
     return ReplanView(
-        t=float(rec.t), slots=slots, hyp_pos=np.asarray(rec.leaders[run][mask], dtype=np.float64),
-        hyp_vel=np.asarray(rec.leader_velocities[run][mask], dtype=np.float64),
-        hyp_w=np.asarray(rec.weights[run][mask], dtype=np.float64), paths=paths,
+        t=float(rec.t), slots=slots, hyp_pos=np.asarray(hyp_pos, dtype=np.float64),
+        hyp_vel=np.asarray(hyp_vel, dtype=np.float64), hyp_w=np.asarray(hyp_w, dtype=np.float64), paths=paths,
         intercepts=end_points(paths).astype(np.float32) if paths.shape[0] else np.zeros((0, 3), np.float32),
         selected=int(where[0]) if where.size else -1,
         particles=np.asarray(pos, dtype=np.float64), particle_w=np.asarray(w, dtype=np.float64),
@@ -286,10 +294,11 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
     reason = "the first re-plan selected no path"
     if batch.records:
         rec = batch.records[0]
-        sel = int(rec.selected[run])
+        row = rec.row(run)
+        sel = int(rec.selected[row]) if row >= 0 else -1
         if sel >= 0:
             lit = paper_literal_plan(
-                s["follower_p"][0], rec.leaders[run, sel][None], rec.leader_velocities[run, sel][None],
+                s["follower_p"][0], rec.leaders[row, sel][None], rec.leader_velocities[row, sel][None],
                 w1=sc.planner.w1, w2=sc.planner.w2, r_s=sc.planner.r_s, docking_offset=sc.planner.docking_offset,
             )
             if lit.exists[0]:

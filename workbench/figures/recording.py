@@ -237,17 +237,20 @@ def _events(batch: "MissionBatch", run: int) -> list[tuple[float, _Replan | _Swi
     s = run_series(batch, run)
     t, fp = s["time"], s["follower_p"]
     for k, rec in enumerate(batch.records):
-        mask = rec.candidate[run]
-        if not mask.any() and rec.selected[run] < 0:
+        i = rec.row(run)
+        if i < 0:
             continue
-        cand = rec.paths[run][mask]
+        mask = rec.candidate[i]
+        if not mask.any() and rec.selected[i] < 0:
+            continue
+        cand = rec.paths[i][mask]
         idx = int(np.searchsorted(plan_times, rec.t + 1e-9)) - 1
         parts = batch.particles[k][0] if run == 0 and k < len(batch.particles) else None
         row = min(max(int(np.searchsorted(t, rec.t - 1e-9)), 0), len(t) - 1)
         events.append((float(rec.t), _Replan(
-            index=k, hypotheses=rec.leaders[run][mask].astype(np.float32), colors=weight_colors(rec.weights[run][mask]),
+            index=k, hypotheses=rec.leaders[i][mask].astype(np.float32), colors=weight_colors(rec.weights[i][mask]),
             candidates=cand[np.isfinite(cand).all(axis=1)],
-            plan=plans[idx: idx + 1] if idx >= 0 and rec.selected[run] >= 0 else None,
+            plan=plans[idx: idx + 1] if idx >= 0 and rec.selected[i] >= 0 else None,
             particles=None if parts is None else np.asarray(parts, dtype=np.float32), where=fp[row])))
     ph = s["phase"]
     for j, r in enumerate(np.flatnonzero((ph[1:] == 2) & (ph[:-1] == 1)) + 1):

@@ -93,8 +93,11 @@ def figure_scene3d(batch: "MissionBatch", *, run: int = 0, max_candidates: int =
     sc = batch.scenario
     data: list[dict[str, Any]] = []
 
+    # the re-plans of this run: (record, its row)
+    held = [(rec, row) for rec in batch.records if (row := rec.row(run)) >= 0]
+
     # candidates (every re-plan), thin
-    cand = [rec.paths[run][rec.candidate[run]] for rec in batch.records if rec.candidate[run].any()]
+    cand = [rec.paths[row][rec.candidate[row]] for rec, row in held if rec.candidate[row].any()]
     if cand:
         cp = np.concatenate(cand)
         cp = cp[np.isfinite(cp).all(axis=1)]
@@ -106,12 +109,12 @@ def figure_scene3d(batch: "MissionBatch", *, run: int = 0, max_candidates: int =
 
     # hypotheses, coloured by weight
     hyp, w = [], []
-    for rec in batch.records:
-        mask = rec.candidate[run]
+    for rec, row in held:
+        mask = rec.candidate[row]
         if not mask.any():
             continue
-        ww = rec.weights[run][mask]
-        hyp.append(rec.leaders[run][mask])
+        ww = rec.weights[row][mask]
+        hyp.append(rec.leaders[row][mask])
         w.append(ww / ww.max() if ww.max() > 0 else np.zeros_like(ww))
     if hyp:
         data.append(_points3(np.concatenate(hyp), "leader hypotheses (colour: weight)", np.concatenate(w), size=2.5,

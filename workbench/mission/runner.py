@@ -118,7 +118,9 @@ class MissionBatch:
         scenario: The scenario flown.
         seeds: Seed of each run, (R,).
         log: Flight log (control rate), see `FlightLog`; rows after a run ended are NaN.
-        records: One `ReplanRecord` per re-plan instant (batched over runs).
+        records: One `ReplanRecord` per re-plan instant, holding the runs that re-planned
+            then (at scheduled instants every run still flying, between them the runs whose
+            plan ended); a run's row is ``record.row(run)``, −1 where it did not re-plan.
         status: How each run ended (``STATUS_*`` of `workbench.mission.flight`), (R,).
         dock_time: s, NaN where the docking radius was not reached, (R,).
         min_distance: Closest approach to the docking point, m, (R,).
@@ -278,27 +280,40 @@ def run_missions(
             fb, t, replan, has_plan, order=order, reset_error=reset_error, r_s=r_s, offset=offset, hyp_ml=hyp.ml,
         )
         assert approach is not None
-        choice = sel.select(
-            SelectionInput(
+        runs = np.flatnonzero(replan)
+        if runs.size:
+            inp = SelectionInput(
                 t=t, start=start, hypotheses=hyp, approach=approach, committed=committed, replan=replan, first=first,
                 noisy_sample=est.first_observation, warm_start=warm, phase2_only=phase2,
                 follower_position=fb.follower_state[:, :3].copy(), follower_velocity=fb.follower_state[:, 3:6].copy(),
                 candidate_runs=keep_candidates,
-            ),
-            pln,
-        )
-        newly = choice.committed & ~committed
-        commit_time[newly] = t
-        committed = choice.committed
-        # bounded per re-plan, and no views into the estimator; with no candidate paths kept,
-        # the flown candidate alone is (the metrics need no other)
-        rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
-        if rec.paths.shape[0] > keep_candidates:
-            rec = replace(rec, paths=rec.paths[:keep_candidates].copy())
-        records.append(rec)
-        if record_particles:
-            particles.append(est.particle_sample(record_particles))
-        new_paths = choice.paths
+            )
+            # the selector sees the runs that re-plan and nothing else: between scheduled
+            # instants those are a few of the batch, and a record of every run at every such
+            # instant was most of a Monte Carlo batch's memory traffic (~1 GB for 400 runs)
+            whole = runs.size == r_runs
+            choice = sel.select(inp if whole else inp.take(runs), pln)
+            new_paths = choice.paths
+            now_committed = choice.committed
+            if not whole:
+                new_paths = np.full((r_runs, new_paths.shape[1]), np.nan)
+                new_paths[runs] = choice.paths
+                now_committed = committed.copy()
+                now_committed[runs] = choice.committed
+            newly = now_committed & ~committed
+            commit_time[newly] = t
+            committed = now_committed
+            # bounded per re-plan, and no views into the estimator; with no candidate paths
+            # kept, the flown candidate alone is (the metrics need no other)
+            keep_rows = int(np.searchsorted(runs, keep_candidates))
+            rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
+            if rec.paths.shape[0] > keep_rows:
+                rec = replace(rec, paths=rec.paths[:keep_rows].copy())
+            records.append(replace(rec, runs=runs))
+            if record_particles:
+                particles.append(est.particle_sample(record_particles))
+        else:  # every run whose plan ended here stopped flying on the way
+            new_paths = np.full((r_runs, 1), np.nan)
         fresh = replan & ~np.isnan(new_paths[:, 0])
         if fresh.any():
             idx = np.flatnonzero(fresh)
@@ -416,7 +431,11 @@ def _assemble(
     # re-plans that produced a new path, per run (one pass over the records, not one per run)
     n_new_all = np.zeros(fb.n_runs, dtype=np.int64)
     for rec in records:
-        n_new_all += (rec.mode != MODE_KEPT) & (rec.selected >= 0)
+        new = (rec.mode != MODE_KEPT) & (rec.selected >= 0)
+        if rec.runs is None:
+            n_new_all += new
+        else:
+            n_new_all[rec.runs] += new
     for r in range(fb.n_runs):
         mask = valid[r]
         k = int(np.count_nonzero(mask))

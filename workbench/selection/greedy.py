@@ -65,7 +65,11 @@ class SelectionSettings:
 
 @dataclass(frozen=True, eq=False)
 class ReplanRecord:
-    """One re-plan instant of a batch of R runs with up to n candidates each.
+    """One re-plan instant of a batch of runs with up to n candidates each.
+
+    Every array has one row per run the record holds (R rows from the selector; a
+    mission's record holds only the runs that re-planned at ``t``, see ``runs``): read a
+    run's row with `row`.
 
     Attributes:
         t: Re-plan time, s.
@@ -77,9 +81,9 @@ class ReplanRecord:
         cost_time: Its time term ``c·t_f``, (R, n) (0 where no candidate).
         feasible: Candidate breaks no follower limit, (R, n).
         t_f: Candidate docking times (relative to t), s, (R, n).
-        paths: Candidate paths, (K, n, PATH_SIZE), for the K leading runs the mission
-            keeps them of (``SelectionInput.candidate_runs``; all R by default); rows that
-            are no candidate hold an empty (all-zero) path.
+        paths: Candidate paths, (K, n, PATH_SIZE), for the K leading rows the mission
+            keeps them of (``SelectionInput.candidate_runs``; all rows by default); slots
+            that are no candidate hold an empty (all-zero) path.
         selected: Index of the flown candidate, −1 when the run kept its old path, (R,).
         mode: ``MODE_*`` per run, (R,).
         all_infeasible: Every candidate broke a limit (the least costly was flown), (R,).
@@ -92,6 +96,7 @@ class ReplanRecord:
             (those are in ``paths``): snap, feasibility outcome, phase times, start jump…
             One row per candidate slot, in row-major slot order (`plan_rows`); read them by
             slot with `candidate_plan`.  None when nothing was planned.
+        runs: The run each row holds, ascending, (k,) int64; None: row r is run r.
     """
 
     t: float
@@ -115,6 +120,17 @@ class ReplanRecord:
     start_position: np.ndarray
     start_velocity: np.ndarray
     plan: PlanBatch | None = None
+    runs: np.ndarray | None = None
+
+    def row(self, run: int) -> int:
+        """The row holding run ``run``, or −1 when the record does not hold it (the run did
+        not re-plan at ``t``)."""
+        run = int(run)
+        n_rows = int(np.shape(self.selected)[0])
+        if self.runs is None:
+            return run if 0 <= run < n_rows else -1
+        i = int(np.searchsorted(self.runs, run))
+        return i if i < n_rows and int(self.runs[i]) == run else -1
 
     def plan_rows(self) -> np.ndarray:
         """The row of `plan` each slot's figures are in, (R, n) int64; −1 where no candidate."""
@@ -123,25 +139,34 @@ class ReplanRecord:
         rows[cand] = np.arange(int(np.count_nonzero(cand)))
         return rows
 
-    def candidate_plan(self, r: int) -> PlanBatch | None:
-        """The planner's figures for run ``r``'s n slots (index as ``leaders[r]``), or None.
+    def candidate_plan(self, row: int) -> PlanBatch | None:
+        """The planner's figures for the n slots of row ``row`` (index as ``leaders[row]``;
+        a run's row is `row`), or None.
 
         A slot that holds no candidate was not planned: it reads as an invalid plan with
         NaN figures.
         """
         if self.plan is None:
             return None
-        return self.plan.take(self.plan_rows()[r], missing=True)
+        return self.plan.take(self.plan_rows()[row], missing=True)
 
-    def run(self, r: int) -> "ReplanRecord":
-        """The record of run ``r`` alone (batch axis kept, length 1)."""
+    def run(self, run: int) -> "ReplanRecord":
+        """The record of run ``run`` alone (batch axis kept, length 1).
+
+        Raises:
+            ValueError: The record does not hold ``run``.
+        """
+        r = self.row(run)
+        if r < 0:
+            raise ValueError(f"run {run} did not re-plan at t = {self.t:g} s: this record does not hold it")
         s = slice(r, r + 1)
-        sliced = {f.name: getattr(self, f.name)[s] for f in fields(self) if f.name not in ("t", "plan")}
+        skip = ("t", "plan", "runs")
+        sliced = {f.name: getattr(self, f.name)[s] for f in fields(self) if f.name not in skip}
         plan = None
         if self.plan is not None:
             rows = self.plan_rows()[r]
             plan = self.plan.take(rows[rows >= 0])
-        return ReplanRecord(t=self.t, plan=plan, **sliced)
+        return ReplanRecord(t=self.t, plan=plan, runs=np.array([int(run)], dtype=np.int64), **sliced)
 
 
 @njit(cache=True)
