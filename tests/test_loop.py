@@ -9,8 +9,9 @@ import pytest
 from scipy.signal import savgol_coeffs
 
 from workbench.dynamics.vehicle import VehicleParams
+from workbench.estimation.adapter import Hypotheses
 from workbench.mission import run_missions
-from workbench.mission.flight import STATUS_COLLISION, FlightBatch
+from workbench.mission.flight import STATUS_COLLISION, FlightBatch, FlightLog
 from workbench.mission.metrics import approach_angle, first_plan_arrival, snap_filter_bandwidth
 from workbench.planning import INFEASIBLE_START_JUMP, FollowerLimits, plan_interception
 from workbench.scenario import Scenario
@@ -53,6 +54,56 @@ def test_a_user_selector_plugs_into_run_missions_and_its_choice_is_flown() -> No
     np.testing.assert_array_equal(flown, rec.paths[0, far])
     default = run_missions(s, seeds=[3])
     assert not np.array_equal(default.paths[0][0], flown)
+
+
+class CheckedSubsets:
+    """The default estimator, checking that the set of some runs is the rows of the whole set."""
+
+    def __init__(self, inner: Estimator) -> None:
+        self.inner = inner
+        self.first_observation: np.ndarray | None = None
+        self.subsets = 0
+        self.with_ended = 0
+
+    def initialise(self, t: float, truth: np.ndarray) -> None:
+        self.inner.initialise(t, truth)
+        self.first_observation = self.inner.first_observation
+
+    def observe_segment(self, log: FlightLog, *, t_end: float, final_leader: np.ndarray) -> None:
+        self.inner.observe_segment(log, t_end=t_end, final_leader=final_leader)
+
+    def retire(self, active: np.ndarray) -> None:
+        self.inner.retire(active)
+
+    def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.inner.particle_sample(k)
+
+    def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> Hypotheses:
+        got = self.inner.hypotheses(t, runs=runs)
+        if runs is not None:
+            whole = self.inner.hypotheses(t)
+            for name in ("positions", "velocities", "weights", "valid", "n_l", "ml"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(whole, name)[runs], err_msg=name)
+            self.subsets += 1
+            self.with_ended += int(self.inner._alive.size < self.inner.n_runs)  # type: ignore[attr-defined]
+            # a run that ended has an empty set
+            ended = np.setdiff1d(np.arange(self.inner.n_runs), self.inner._alive)  # type: ignore[attr-defined]
+            if ended.size:
+                assert not self.inner.hypotheses(t, runs=ended).valid.any()
+        return got
+
+
+def test_the_set_of_the_runs_that_replan_is_their_rows_of_the_whole_set() -> None:
+    from workbench.mission.runner import default_stages
+
+    s = Scenario().with_overrides(["mission.time_limit=20"])
+    seeds = np.arange(8)
+    est, _, _ = default_stages(s, seeds)
+    spy = CheckedSubsets(est)
+    checked = run_missions(s, seeds, estimator=spy)
+    plain = run_missions(s, seeds)
+    assert spy.subsets > 10 and spy.with_ended > 0, (spy.subsets, spy.with_ended)
+    assert checked.metrics == plain.metrics
 
 
 def test_default_stages_satisfy_the_protocols() -> None:

@@ -17,7 +17,7 @@ units are SI.  The default stages are built from the scenario by
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
@@ -84,29 +84,6 @@ class SelectionInput:
     follower_position: np.ndarray
     follower_velocity: np.ndarray
     candidate_runs: int | None = None
-
-    def take(self, runs: np.ndarray) -> "SelectionInput":
-        """The input of the runs ``runs`` alone (ascending indices, (k,)), in that order.
-
-        ``candidate_runs`` becomes the number of those runs below it, so the record of the
-        subset keeps the candidate paths of the same runs.
-        """
-        runs = np.asarray(runs, dtype=np.int64)
-        st, hyp = self.start, self.hypotheses
-        keep = None if self.candidate_runs is None else int(np.searchsorted(runs, int(self.candidate_runs)))
-        return SelectionInput(
-            t=self.t,
-            start=StartState(position=st.position[runs], velocity=st.velocity[runs],
-                             acceleration=st.acceleration[runs], measured=st.measured[runs]),
-            hypotheses=replace(hyp, positions=hyp.positions[runs], velocities=hyp.velocities[runs],
-                               weights=hyp.weights[runs], valid=hyp.valid[runs], n_l=hyp.n_l[runs], ml=hyp.ml[runs]),
-            approach=self.approach if isinstance(self.approach, str) else np.asarray(self.approach)[runs],
-            committed=self.committed[runs], replan=self.replan[runs], first=self.first,
-            noisy_sample=None if self.noisy_sample is None else self.noisy_sample[runs],
-            warm_start=self.warm_start[runs], phase2_only=self.phase2_only[runs],
-            follower_position=self.follower_position[runs], follower_velocity=self.follower_velocity[runs],
-            candidate_runs=keep,
-        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,7 +164,7 @@ class Selector(Protocol):
         """Plan (through ``planner``) and choose; runs with ``inp.replan`` False keep their path.
 
         A run's choice depends on its own rows alone: the mission hands a selector only
-        the runs that re-plan at ``inp.t`` (`SelectionInput.take`), and keeps the record
+        the runs that re-plan at ``inp.t`` (their rows, in run order), and keeps the record
         of those runs (`workbench.selection.ReplanRecord.runs`).
         """
         ...
@@ -211,8 +188,10 @@ class Estimator(Protocol):
         """Stop estimating for runs that ended (``active`` (R,) False)."""
         ...
 
-    def hypotheses(self, t: float) -> "Hypotheses":
-        """The hypothesis set 𝕃 propagated to time ``t`` (s)."""
+    def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> "Hypotheses":
+        """The hypothesis set 𝕃 propagated to time ``t`` (s): of every run, or of the runs
+        ``runs`` alone (ascending indices), in that order (the mission asks for the runs
+        that re-plan)."""
         ...
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:

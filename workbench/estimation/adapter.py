@@ -157,8 +157,13 @@ class SensorEstimator:
         self._alive = self._alive[keep]
         self._sensor_alive = np.ascontiguousarray(self.sensor_rng[self._alive])
 
-    def hypotheses(self, t: float) -> Hypotheses:
-        """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time)."""
+    def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> Hypotheses:
+        """The set 𝕃 at time ``t`` (hypotheses propagated from the estimator's time).
+
+        Args:
+            t: Time, s.
+            runs: Only these runs (ascending indices), in that order; default every run.
+        """
         if self._hs is None:
             est = self._particles()
             assert est is not None
@@ -170,6 +175,22 @@ class SensorEstimator:
         hs = self._hs
         dt = t - self._t_est
         alive = self._alive
+        if runs is not None:
+            runs = np.asarray(runs, dtype=np.int64)
+            j = np.minimum(np.searchsorted(alive, runs), max(alive.size - 1, 0))
+            if alive.size and np.array_equal(alive[j], runs):
+                # the estimator's rows of those runs: propagating the whole set to every
+                # instant where a few runs re-plan was most of the set's cost
+                vel = hs.velocities[j]
+                pos = np.multiply(vel, dt)
+                pos += hs.positions[j]
+                ml = np.concatenate([hs.ml_position[j] + hs.ml_velocity[j] * dt, hs.ml_velocity[j]], axis=1)
+                return Hypotheses(positions=pos, velocities=vel, weights=hs.weights[j], valid=hs.valid[j],
+                                  n_l=hs.n_l[j], ml=ml)
+            whole = self.hypotheses(t)  # a run that ended: its empty set, as below
+            return Hypotheses(positions=whole.positions[runs], velocities=whole.velocities[runs],
+                              weights=whole.weights[runs], valid=whole.valid[runs], n_l=whole.n_l[runs],
+                              ml=whole.ml[runs])
         if alive.size == self.n_runs:
             # p + v·dt with one temporary less (v·dt + p: the same sum)
             pos = np.multiply(hs.velocities, dt)
@@ -243,12 +264,12 @@ class ExactEstimator(SensorEstimator):
 
     kind = "exact"
 
-    def hypotheses(self, t: float) -> Hypotheses:
-        truth = self._truth
+    def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> Hypotheses:
+        truth = self._truth if runs is None else self._truth[np.asarray(runs, dtype=np.int64)]
+        n = truth.shape[0]
         return Hypotheses(
             positions=truth[:, None, :3].copy(), velocities=truth[:, None, 3:].copy(),
-            weights=np.ones((self.n_runs, 1)), valid=np.ones((self.n_runs, 1), dtype=bool),
-            n_l=np.ones(self.n_runs, dtype=np.int64), ml=truth.copy(),
+            weights=np.ones((n, 1)), valid=np.ones((n, 1), dtype=bool), n_l=np.ones(n, dtype=np.int64), ml=truth.copy(),
         )
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:

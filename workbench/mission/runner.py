@@ -270,29 +270,39 @@ def run_missions(
         scheduled = step % period_steps == 0
         if first:
             est.initialise(t, fb.leader_state[:, :6].copy())
-        hyp = est.hypotheses(t)
-        if first:
-            approach = _approach_per_run(scenario, fb.follower_state[:, :3], hyp.ml)
         active = fb.active.copy()
         # between scheduled instants only runs whose plan ended re-plan
         replan = active if scheduled else active & (plan_end <= step) & replan_at_end
-        start, warm, phase2 = _start_states(
-            fb, t, replan, has_plan, order=order, reset_error=reset_error, r_s=r_s, offset=offset, hyp_ml=hyp.ml,
-        )
-        assert approach is not None
         runs = np.flatnonzero(replan)
+        # the selector sees the runs that re-plan and nothing else: between scheduled
+        # instants those are a few of the batch, and the set, start states and a record of
+        # every run at every such instant were most of a Monte Carlo batch's serial time
+        # and memory traffic (~1 GB of records for 400 runs)
+        whole = runs.size == r_runs
         if runs.size:
-            inp = SelectionInput(
-                t=t, start=start, hypotheses=hyp, approach=approach, committed=committed, replan=replan, first=first,
-                noisy_sample=est.first_observation, warm_start=warm, phase2_only=phase2,
-                follower_position=fb.follower_state[:, :3].copy(), follower_velocity=fb.follower_state[:, 3:6].copy(),
-                candidate_runs=keep_candidates,
+            hyp = est.hypotheses(t, runs=None if whole else runs)
+            if first:  # held per run for the whole mission (a run that is not flying never needs it)
+                first_approach = _approach_per_run(scenario, fb.follower_state[runs, :3], hyp.ml)
+                if isinstance(first_approach, str):
+                    approach = first_approach
+                else:
+                    approach = np.tile([1.0, 0.0, 0.0], (r_runs, 1))
+                    approach[runs] = first_approach
+            assert approach is not None
+            start, warm, phase2 = _start_states(
+                fb, t, runs, has_plan[runs], order=order, reset_error=reset_error, r_s=r_s, offset=offset,
+                hyp_ml=hyp.ml,
             )
-            # the selector sees the runs that re-plan and nothing else: between scheduled
-            # instants those are a few of the batch, and a record of every run at every such
-            # instant was most of a Monte Carlo batch's memory traffic (~1 GB for 400 runs)
-            whole = runs.size == r_runs
-            choice = sel.select(inp if whole else inp.take(runs), pln)
+            fs = fb.follower_state[runs]
+            noisy = est.first_observation
+            keep_rows = int(np.searchsorted(runs, keep_candidates))
+            inp = SelectionInput(
+                t=t, start=start, hypotheses=hyp, approach=approach if isinstance(approach, str) else approach[runs],
+                committed=committed[runs], replan=np.ones(runs.size, dtype=bool), first=first,
+                noisy_sample=None if noisy is None else noisy[runs], warm_start=warm, phase2_only=phase2,
+                follower_position=fs[:, :3].copy(), follower_velocity=fs[:, 3:6].copy(), candidate_runs=keep_rows,
+            )
+            choice = sel.select(inp, pln)
             new_paths = choice.paths
             now_committed = choice.committed
             if not whole:
@@ -305,7 +315,6 @@ def run_missions(
             committed = now_committed
             # bounded per re-plan, and no views into the estimator; with no candidate paths
             # kept, the flown candidate alone is (the metrics need no other)
-            keep_rows = int(np.searchsorted(runs, keep_candidates))
             rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
             if rec.paths.shape[0] > keep_rows:
                 rec = replace(rec, paths=rec.paths[:keep_rows].copy())
@@ -349,7 +358,7 @@ def run_missions(
 def _start_states(
     fb: FlightBackend,
     t: float,
-    replan: np.ndarray,
+    runs: np.ndarray,
     has_plan: np.ndarray,
     *,
     order: int,
@@ -358,22 +367,28 @@ def _start_states(
     offset: np.ndarray,
     hyp_ml: np.ndarray,
 ) -> tuple[StartState, np.ndarray, np.ndarray]:
-    """Start state, warm start and final-phase flag of each run's new plan at ``t``."""
-    r_runs = fb.n_runs
-    fs = fb.follower_state
+    """Start state, warm start and final-phase flag of the new plans of runs ``runs`` at ``t``.
+
+    Args:
+        runs: The runs that re-plan, (k,); every array returned has one row per run.
+        has_plan: Which of them fly a plan now, (k,).
+        hyp_ml: Their maximum-likelihood leader states, (k, 6).
+    """
+    k_runs = runs.size
+    fs = fb.follower_state[runs]
     pos = fs[:, :3].copy()
     vel = fs[:, 3:6].copy()
-    acc = np.zeros((r_runs, 3))
+    acc = np.zeros((k_runs, 3))
     log = fb.log
     if log.data.shape[1]:
-        last = log.follower_a[:, -1]
+        last = log.follower_a[runs, -1]
         acc = np.where(np.isfinite(last), last, 0.0)
-    measured = np.ones(r_runs, dtype=bool)
-    warm = np.full((r_runs, 2), np.nan)
-    phase2 = np.zeros(r_runs, dtype=bool)
+    measured = np.ones(k_runs, dtype=bool)
+    warm = np.full((k_runs, 2), np.nan)
+    phase2 = np.zeros(k_runs, dtype=bool)
     live = np.flatnonzero(has_plan)
     if live.size:
-        rows = fb.paths[live, FOLLOWER]
+        rows = fb.paths[runs[live], FOLLOWER]
         t_i, t_f = rows[:, I_TI], rows[:, I_TF]
         tau = t - rows[:, I_T0]
         if order > 1:
@@ -395,7 +410,6 @@ def _start_states(
             measured[use] = False
     sep = np.linalg.norm(pos - (hyp_ml[:, :3] + offset), axis=1)
     phase2 |= sep <= r_s
-    phase2 &= replan
     return StartState(position=pos, velocity=vel, acceleration=acc, measured=measured), warm, phase2
 
 
