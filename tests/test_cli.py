@@ -136,10 +136,16 @@ _AS_PROGRAM = (
     "    assert not stop.code, stop.code\n"
     "print(os.environ.get('OMP_WAIT_POLICY'))\n"
 )
+# the same, then numpy's huge-page advice in the process and the variable its children see
+_AS_PROGRAM_HUGEPAGES = _AS_PROGRAM.replace(
+    "print(os.environ.get('OMP_WAIT_POLICY'))\n",
+    "from workbench._process import numpy_hugepage_advice\n"
+    "print(numpy_hugepage_advice(True), os.environ.get('NUMPY_MADVISE_HUGEPAGE'))\n",
+)
 
 
 def _python(code: str, **extra: str) -> str:
-    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | extra
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_WAIT_POLICY", "NUMPY_MADVISE_HUGEPAGE")} | extra
     proc = subprocess.run([sys.executable, "-c", code], cwd=_ROOT, env=env, capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -148,14 +154,22 @@ def _python(code: str, **extra: str) -> str:
 
 def test_importing_workbench_leaves_the_environment_alone() -> None:
     code = ("import os; before = dict(os.environ)\n"
+            "from numpy._core import multiarray as m\n"
+            "advice = m._set_madvise_hugepage(True); m._set_madvise_hugepage(advice)\n"
             "import workbench, workbench.cli, workbench.mission, workbench.sweep, workbench.bench\n"
-            "print(dict(os.environ) == before, os.environ.get('OMP_WAIT_POLICY'))")
-    assert _python(code) == "True None"
+            "same = m._set_madvise_hugepage(True) == advice\n"
+            "print(dict(os.environ) == before, os.environ.get('OMP_WAIT_POLICY'), same)")
+    assert _python(code) == "True None True"  # numpy's huge-page advice as numpy set it
 
 
 def test_the_command_asks_openmp_for_passive_waiting_unless_the_user_chose() -> None:
     assert _python(_AS_PROGRAM) == "PASSIVE"
     assert _python(_AS_PROGRAM, OMP_WAIT_POLICY="ACTIVE") == "ACTIVE"
+
+
+def test_the_command_asks_numpy_for_no_huge_pages_unless_the_user_chose() -> None:
+    assert _python(_AS_PROGRAM_HUGEPAGES) == "False 0"  # off here, and for the processes it starts
+    assert _python(_AS_PROGRAM_HUGEPAGES, NUMPY_MADVISE_HUGEPAGE="1") == "True 1"
 
 
 def test_calling_main_from_python_leaves_the_environment_alone(monkeypatch: pytest.MonkeyPatch,
@@ -168,12 +182,23 @@ def test_calling_main_from_python_leaves_the_environment_alone(monkeypatch: pyte
 def test_embedded_cluster_workers_wait_passively(monkeypatch: pytest.MonkeyPatch) -> None:
     from distributed import Client
 
-    from workbench._threads import with_wait_policy
+    from workbench._process import own_process_env
     from workbench.local_cluster import local_cluster
 
-    assert with_wait_policy({"OMP_WAIT_POLICY": "ACTIVE", "X": "1"}) == {"OMP_WAIT_POLICY": "ACTIVE", "X": "1"}
+    mine = {"OMP_WAIT_POLICY": "ACTIVE", "NUMPY_MADVISE_HUGEPAGE": "1", "X": "1"}
+    assert own_process_env(mine) == mine
     monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+
+    def settings() -> tuple[str | None, bool]:
+        from workbench._process import numpy_hugepage_advice
+
+        advice = numpy_hugepage_advice(False)
+        numpy_hugepage_advice(advice)
+        return __import__("os").environ.get("OMP_WAIT_POLICY"), advice
+
     with local_cluster(1) as address, Client(address, set_as_default=False) as client:
-        seen = client.run(lambda: __import__("os").environ.get("OMP_WAIT_POLICY"))
-    assert list(seen.values()) == ["PASSIVE"]
+        seen = client.run(settings)
+    assert list(seen.values()) == [("PASSIVE", False)]
     assert "OMP_WAIT_POLICY" not in os.environ  # starting them changed nothing here
+    assert "NUMPY_MADVISE_HUGEPAGE" not in os.environ

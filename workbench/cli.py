@@ -583,12 +583,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     The ``workbench`` command with no arguments serves the UI (``workbench serve``);
     an explicit empty ``argv`` (``main([])``, as from Python) prints the help instead.
     Run as the program (no ``argv``), the process is the workbench's own: idle OpenMP
-    threads are asked to sleep instead of spinning (`workbench._threads`).
+    threads are asked to sleep instead of spinning, and numpy not to ask for huge pages
+    (`workbench._process`).
     """
     if argv is None:
-        from workbench._threads import own_process
+        from workbench._process import own_process
 
-        own_process()  # before the first parallel kernel; the user's own OMP_WAIT_POLICY is kept
+        own_process()  # before the first parallel kernel; what the user set is kept
     parser = build_parser()
     given = argv is not None
     args = parser.parse_args(_join_negative_vectors(sys.argv[1:] if argv is None else list(argv)))

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from workbench._threads import with_wait_policy
+from workbench._process import own_process_env
 from workbench.errors import WorkbenchError
 
 START_TIMEOUT_S = 120.0
@@ -51,8 +51,9 @@ def local_cluster(workers: int, *, timeout: float = START_TIMEOUT_S) -> Iterator
     root = str(Path(workbench.__file__).resolve().parent.parent)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))}
     # the helper and its workers are the workbench's own processes: idle OpenMP threads of one
-    # worker must not spin on the core another worker computes on (see `workbench._threads`)
-    env = with_wait_policy(env)
+    # worker must not spin on the core another worker computes on, nor stall on huge pages
+    # (see `workbench._process`)
+    env = own_process_env(env)
     proc = subprocess.Popen(
         [sys.executable, "-P", "-m", "workbench.local_cluster", str(int(workers))],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
