@@ -132,10 +132,14 @@ def bench_mission(quick: bool) -> dict:
     mc, smooth = _batch_scenarios()
     seeds = np.arange(n)
     batch = _best_time(lambda: run_missions(mc, seeds), 1 if quick else 2)
+    # the field defaults as they are: an order-1 plan that ends before contact re-plans at
+    # the next control step, so most re-plan instants are a few runs' own
+    at_end = mc.set("mission", "replan_at_end", True)
+    batch_end = _best_time(lambda: run_missions(at_end, seeds), 1 if quick else 2)
     one3 = _best_time(lambda: run_missions(smooth.set("mission", "r_dock", 0.001)), 2 if quick else 7)
     batch3 = _best_time(lambda: run_missions(smooth, seeds), 1 if quick else 2)
-    return {"mission_ms": one * 1e3, "missions_per_s": n / batch, "mission_ms_order3": one3 * 1e3,
-            "missions_per_s_order3": n / batch3}
+    return {"mission_ms": one * 1e3, "missions_per_s": n / batch, "missions_per_s_replan_at_end": n / batch_end,
+            "mission_ms_order3": one3 * 1e3, "missions_per_s_order3": n / batch3}
 
 
 # --- UI latency (docs/performance.md#targets): the workbench's own section ----------------
