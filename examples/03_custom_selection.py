@@ -13,6 +13,7 @@ Run it with ``python examples/03_custom_selection.py [--seeds N]``.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -31,15 +32,20 @@ class FastestDocking:
         self.greedy = StrategySelector(SelectionSettings(strategy="greedy"))
 
     def select(self, inp: SelectionInput, planner: Planner) -> Selection:
-        choice = self.greedy.select(inp, planner)
+        # every candidate's path is needed to choose among them (by default the record
+        # keeps them for the first runs only; the mission trims what it stores)
+        choice = self.greedy.select(replace(inp, candidate_runs=None), planner)
         rec = choice.record
         # ... and only change which candidate is flown
         t_f = np.where(rec.candidate & rec.feasible, rec.t_f, np.inf)
         best = np.argmin(t_f, axis=1)
+        chosen = np.isfinite(t_f.min(axis=1)) & inp.replan
         paths = choice.paths.copy()
-        for r in np.flatnonzero(np.isfinite(t_f.min(axis=1)) & inp.replan):
-            paths[r] = rec.paths[r, best[r]]
-        return Selection(paths=paths, committed=choice.committed, record=rec)
+        rows = np.flatnonzero(chosen)
+        paths[rows] = rec.paths[rows, best[rows]]
+        # the record says what is flown: the plots and the UI read the flown candidate from it
+        record = replace(rec, selected=np.where(chosen, best, rec.selected))
+        return Selection(paths=paths, committed=choice.committed, record=record)
 
 
 def main() -> None:

@@ -66,7 +66,8 @@ def test_02_fly_a_mission_writes_the_figure(tmp_path: Path) -> None:
 
 
 def test_03_custom_selection_compares_paired_seeds(tmp_path: Path) -> None:
-    out = _run("03_custom_selection.py", "--seeds", "3", cwd=tmp_path)
+    # more than 8 seeds: a batch that keeps candidate paths for its first run only
+    out = _run("03_custom_selection.py", "--seeds", "10", cwd=tmp_path)
     assert "fastest-docking selector vs greedy" in out
     rows = {line.split()[0]: line for line in out.splitlines()[1:]}
     assert {"docked", "time_to_dock", "tracking_rms", "jerk_rms_flown"} <= set(rows)

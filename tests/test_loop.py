@@ -106,6 +106,64 @@ def test_the_set_of_the_runs_that_replan_is_their_rows_of_the_whole_set() -> Non
     assert checked.metrics == plain.metrics
 
 
+class WithoutRuns:
+    """An estimator of a user's own written before ``hypotheses`` took ``runs``."""
+
+    def __init__(self, inner: Estimator) -> None:
+        self.inner = inner
+        self.first_observation: np.ndarray | None = None
+
+    def initialise(self, t: float, truth: np.ndarray) -> None:
+        self.inner.initialise(t, truth)
+        self.first_observation = self.inner.first_observation
+
+    def observe_segment(self, log: FlightLog, *, t_end: float, final_leader: np.ndarray) -> None:
+        self.inner.observe_segment(log, t_end=t_end, final_leader=final_leader)
+
+    def retire(self, active: np.ndarray) -> None:
+        self.inner.retire(active)
+
+    def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        return self.inner.particle_sample(k)
+
+    def hypotheses(self, t: float) -> Hypotheses:
+        return self.inner.hypotheses(t)
+
+
+def test_an_estimator_without_runs_still_plugs_in() -> None:
+    from workbench.mission.runner import default_stages
+
+    s = Scenario().with_overrides(["mission.time_limit=12"])
+    seeds = np.arange(4)
+    est, _, _ = default_stages(s, seeds)
+    old = run_missions(s, seeds, estimator=WithoutRuns(est))
+    assert old.metrics == run_missions(s, seeds).metrics
+    assert min(rec.selected.shape[0] for rec in old.records) < len(seeds)  # some instants were a few runs'
+
+
+class WrongRows:
+    """A broken selector: answers for every run of the batch whatever it was handed."""
+
+    def __init__(self, n_runs: int) -> None:
+        self.n_runs = n_runs
+        self.inner = StrategySelector(SelectionSettings())
+
+    def select(self, inp: SelectionInput, planner: Planner) -> Selection:
+        choice = self.inner.select(inp, planner)
+        k = inp.replan.shape[0]
+        if k == self.n_runs:
+            return choice
+        pad = np.full((self.n_runs - k, choice.paths.shape[1]), np.nan)
+        return Selection(paths=np.vstack([choice.paths, pad]), committed=np.resize(choice.committed, self.n_runs),
+                         record=choice.record)
+
+
+def test_a_selector_that_answers_for_the_wrong_runs_is_refused() -> None:
+    s = Scenario().with_overrides(["mission.time_limit=12"])
+    with pytest.raises(ValueError, match=r"the selector answered for 4 runs \(record: \d+\) at t = .* it was handed"):
+        run_missions(s, np.arange(4), selector=WrongRows(4))
+
+
 def test_default_stages_satisfy_the_protocols() -> None:
     from workbench.mission.runner import default_stages, native_flight
 

@@ -107,6 +107,12 @@ def test_a_batch_records_each_run_as_its_own_mission_does(order: int) -> None:
                     assert a[k].shape[0] == 0  # not kept for this run
                     continue
                 np.testing.assert_array_equal(a[k], b[k], err_msg=f"run {i}, t = {got.t}, {k}")
+    # drawing a run whose candidate paths were not kept says so (run 2 of candidate_runs=2)
+    from workbench.app.scene import build_scene_data
+
+    with pytest.raises(ValueError, match=r"candidate paths of run 2 .* candidate_runs=3"):
+        build_scene_data(batch, run=2)
+    assert len(build_scene_data(batch, run=1).replans) == len(batch.records)
     if order == 1:
         absent = next(rec for rec in batch.records if rec.row(0) < 0)
         with pytest.raises(ValueError, match="run 0 did not re-plan"):

@@ -110,7 +110,8 @@ def _batch_scenarios() -> tuple[Any, Any]:
     """The Monte Carlo batches `missions_per_s` and `missions_per_s_order3` time (and
     ``--profile`` takes apart): order 1 with the field defaults, re-planning strictly at
     1 Hz, and the shipped default scenario (the order-3 smooth planner with its
-    limit-aware weight), both 20 s long."""
+    limit-aware weight), both 20 s long.  (`missions_per_s_replan_at_end` flies the first
+    with ``replan_at_end`` back on.)"""
     from workbench.scenario import Scenario
 
     return (Scenario().with_overrides(["mission.time_limit=20", "mission.replan_at_end=false"]),

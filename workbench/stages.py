@@ -67,8 +67,8 @@ class SelectionInput:
             the plan in force is in its final phase), (R,).
         follower_position: The measured follower position (for distances), m, (R, 3).
         follower_velocity: The measured follower velocity, m/s, (R, 3).
-        candidate_runs: The record needs the candidate paths of this many leading runs
-            only (the mission keeps no more); ``None``: of every run.
+        candidate_runs: The record needs the candidate paths of this many leading rows
+            only (the mission keeps no more); ``None``: of every row.
     """
 
     t: float
@@ -191,7 +191,8 @@ class Estimator(Protocol):
     def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> "Hypotheses":
         """The hypothesis set 𝕃 propagated to time ``t`` (s): of every run, or of the runs
         ``runs`` alone (ascending indices), in that order (the mission asks for the runs
-        that re-plan)."""
+        that re-plan).  ``runs`` is optional for an estimator of your own: without it the
+        mission takes those runs' rows of the whole set."""
         ...
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -184,7 +184,8 @@ def replan_table(batch: "MissionBatch", *, run: int = 0, current: int | None = N
 def nothing_to_fly(batch: "MissionBatch", *, run: int = 0) -> str | None:
     """Why a computed mission has nothing to draw (None when it has): the follower starts
     within ``r_dock`` of the docking point, so the mission ends at t = 0 with no plan."""
-    if batch.records or not batch.metrics or batch.metrics[run]["end"] not in ("docked", "collision"):
+    replanned = any(rec.row(run) >= 0 for rec in batch.records)
+    if replanned or not batch.metrics or batch.metrics[run]["end"] not in ("docked", "collision"):
         return None
     how = "docked" if batch.metrics[run]["docked"] else "in contact (too fast: a collision)"
     return (f"the follower starts within r_dock = {batch.scenario.mission.r_dock:g} m of the docking point: "
@@ -203,7 +204,7 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
 
     sc = batch.scenario
     out: list[str] = []
-    if not batch.records:
+    if not any(rec.row(run) >= 0 for rec in batch.records):
         return ["no re-plan happened (the mission ended at once)"]
     s = run_series(batch, run)
     start_sep = float(s["distance"][0]) if len(s["distance"]) else math.nan

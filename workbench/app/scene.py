@@ -247,7 +247,7 @@ def _replan_view(rec: "ReplanRecord", particles: tuple[np.ndarray, np.ndarray] |
     if row >= 0:
         mask = np.asarray(rec.candidate[row], dtype=bool)
         hyp_pos, hyp_vel, hyp_w = rec.leaders[row][mask], rec.leader_velocities[row][mask], rec.weights[row][mask]
-        paths = np.asarray(rec.paths[row][mask], dtype=np.float64)
+        paths = np.asarray(rec.candidate_paths(row)[mask], dtype=np.float64)
         sel = int(rec.selected[row])
     else:
         mask = np.zeros(0, dtype=bool)
@@ -292,10 +292,12 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
     # the paper's own solution, to the same hypothesis as the first selected plan
     paper: np.ndarray | None = None
     reason = "the first re-plan selected no path"
-    if batch.records:
-        rec = batch.records[0]
+    rec = next((r for r in batch.records if r.row(run) >= 0), None)  # this run's first re-plan
+    if rec is None:
+        reason = "the run never re-planned"
+    else:
         row = rec.row(run)
-        sel = int(rec.selected[row]) if row >= 0 else -1
+        sel = int(rec.selected[row])
         if sel >= 0:
             lit = paper_literal_plan(
                 s["follower_p"][0], rec.leaders[row, sel][None], rec.leader_velocities[row, sel][None],

@@ -243,7 +243,7 @@ def _events(batch: "MissionBatch", run: int) -> list[tuple[float, _Replan | _Swi
         mask = rec.candidate[i]
         if not mask.any() and rec.selected[i] < 0:
             continue
-        cand = rec.paths[i][mask]
+        cand = rec.candidate_paths(i)[mask]
         idx = int(np.searchsorted(plan_times, rec.t + 1e-9)) - 1
         parts = batch.particles[k][0] if run == 0 and k < len(batch.particles) else None
         row = min(max(int(np.searchsorted(t, rec.t - 1e-9)), 0), len(t) - 1)

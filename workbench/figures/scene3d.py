@@ -97,7 +97,7 @@ def figure_scene3d(batch: "MissionBatch", *, run: int = 0, max_candidates: int =
     held = [(rec, row) for rec in batch.records if (row := rec.row(run)) >= 0]
 
     # candidates (every re-plan), thin
-    cand = [rec.paths[row][rec.candidate[row]] for rec, row in held if rec.candidate[row].any()]
+    cand = [rec.candidate_paths(row)[rec.candidate[row]] for rec, row in held if rec.candidate[row].any()]
     if cand:
         cp = np.concatenate(cand)
         cp = cp[np.isfinite(cp).all(axis=1)]

@@ -1,12 +1,13 @@
 """Re-plan records as the mission keeps them: bounded per re-plan, owning their memory.
 
-A `ReplanRecord` from the selector holds every candidate of every run, and some of its
-arrays are views into the estimator's much larger working arrays.  Kept for every
-re-plan of a long mission with many hypotheses, that grew without bound (about 1.3 MB
-per re-plan at ``n_l_max = 5000``).  What the mission keeps instead: per run, the
-`RECORD_CANDIDATES` heaviest candidates (the flown one always among them), copied, so a
-record costs at most ``R × RECORD_CANDIDATES × ~270 B``.  The selection itself always
-sees every candidate; only what is stored for plots and the UI is cut.
+A `ReplanRecord` from the selector holds every candidate of every run it was handed (the
+runs that re-plan), and some of its arrays may be views into the estimator's much larger
+working arrays.  Kept for every re-plan of a long mission with many hypotheses, that grew
+without bound (about 1.3 MB per re-plan at ``n_l_max = 5000``).  What the mission keeps
+instead: per run, the `RECORD_CANDIDATES` heaviest candidates (the flown one always among
+them), copied, so a record costs at most ``k × RECORD_CANDIDATES × ~270 B`` for its k
+runs.  The selection itself always sees every candidate; only what is stored for plots and
+the UI is cut.
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ a per-run stream derived from its seed (`workbench.rng`).
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -30,7 +31,7 @@ import numpy as np
 
 from workbench import GRAVITY
 from workbench.dynamics.vehicle import VehicleParams
-from workbench.estimation.adapter import make_estimator
+from workbench.estimation.adapter import Hypotheses, make_estimator
 from workbench.mission.compact import RECORD_CANDIDATES, compact_record
 from workbench.mission.flight import (
     FOLLOWER,
@@ -251,6 +252,7 @@ def run_missions(
     replan_at_end = m.replan_at_end and order == 1
     # a selector whose records own their arrays needs no defensive copy of them per instant
     owned = getattr(sel, "records_own_memory", False) is True
+    by_runs = _takes_runs(est)
 
     committed = np.zeros(r_runs, dtype=bool)
     commit_time = np.full(r_runs, np.nan)
@@ -280,7 +282,7 @@ def run_missions(
         # and memory traffic (~1 GB of records for 400 runs)
         whole = runs.size == r_runs
         if runs.size:
-            hyp = est.hypotheses(t, runs=None if whole else runs)
+            hyp = est.hypotheses(t) if whole else _hypotheses_of(est, t, runs, by_runs=by_runs)
             if first:  # held per run for the whole mission (a run that is not flying never needs it)
                 first_approach = _approach_per_run(scenario, fb.follower_state[runs, :3], hyp.ml)
                 if isinstance(first_approach, str):
@@ -303,6 +305,10 @@ def run_missions(
                 follower_position=fs[:, :3].copy(), follower_velocity=fs[:, 3:6].copy(), candidate_runs=keep_rows,
             )
             choice = sel.select(inp, pln)
+            if np.shape(choice.record.selected)[0] != runs.size or np.shape(choice.paths)[0] != runs.size:
+                raise ValueError(f"the selector answered for {np.shape(choice.paths)[0]} runs (record: "
+                                 f"{np.shape(choice.record.selected)[0]}) at t = {t:g} s; it was handed {runs.size}, "
+                                 "the runs that re-plan, and must answer for each of them")
             new_paths = choice.paths
             now_committed = choice.committed
             if not whole:
@@ -353,6 +359,23 @@ def run_missions(
             progress(min(step / total_steps, 1.0))
     fb.stop(np.flatnonzero(fb.active))
     return assemble(scenario, seeds, fb, records, commit_time, path_times, paths, particles)
+
+
+def _takes_runs(est: Estimator) -> bool:
+    """Whether ``est.hypotheses`` takes ``runs`` (an estimator written before it did need not)."""
+    try:
+        return "runs" in inspect.signature(est.hypotheses).parameters
+    except (TypeError, ValueError):  # no signature to read (a builtin, say)
+        return False
+
+
+def _hypotheses_of(est: Estimator, t: float, runs: np.ndarray, *, by_runs: bool) -> Hypotheses:
+    """The set at ``t`` of the runs ``runs``: asked for them alone, or the rows of the whole set."""
+    if by_runs:
+        return est.hypotheses(t, runs=runs)
+    whole = est.hypotheses(t)
+    return replace(whole, positions=whole.positions[runs], velocities=whole.velocities[runs],
+                   weights=whole.weights[runs], valid=whole.valid[runs], n_l=whole.n_l[runs], ml=whole.ml[runs])
 
 
 def _start_states(

@@ -132,6 +132,19 @@ class ReplanRecord:
         i = int(np.searchsorted(self.runs, run))
         return i if i < n_rows and int(self.runs[i]) == run else -1
 
+    def candidate_paths(self, row: int) -> np.ndarray:
+        """The candidate paths of row ``row``, (n, PATH_SIZE) (no candidate: an all-zero row).
+
+        Raises:
+            ValueError: The record did not keep them (a mission keeps them for the runs
+                below its ``candidate_runs``, see `workbench.mission.run_missions`).
+        """
+        if not 0 <= row < int(self.paths.shape[0]):
+            run = row if self.runs is None or not 0 <= row < len(self.runs) else int(self.runs[row])
+            raise ValueError(f"the candidate paths of run {run} at t = {self.t:g} s were not kept: fly the batch "
+                             f"with run_missions(..., candidate_runs={run + 1}) or more to draw them")
+        return self.paths[row]
+
     def plan_rows(self) -> np.ndarray:
         """The row of `plan` each slot's figures are in, (R, n) int64; −1 where no candidate."""
         cand = np.asarray(self.candidate, dtype=bool)
