@@ -56,14 +56,12 @@ def test_a_user_selector_plugs_into_run_missions_and_its_choice_is_flown() -> No
     assert not np.array_equal(default.paths[0][0], flown)
 
 
-class CheckedSubsets:
-    """The default estimator, checking that the set of some runs is the rows of the whole set."""
+class Wrapped:
+    """The default estimator behind an estimator of a user's own (its other methods are below)."""
 
     def __init__(self, inner: Estimator) -> None:
         self.inner = inner
         self.first_observation: np.ndarray | None = None
-        self.subsets = 0
-        self.with_ended = 0
 
     def initialise(self, t: float, truth: np.ndarray) -> None:
         self.inner.initialise(t, truth)
@@ -77,6 +75,15 @@ class CheckedSubsets:
 
     def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         return self.inner.particle_sample(k)
+
+
+class CheckedSubsets(Wrapped):
+    """Checks that the set of some runs is the rows of the whole set."""
+
+    def __init__(self, inner: Estimator) -> None:
+        super().__init__(inner)
+        self.subsets = 0
+        self.with_ended = 0
 
     def hypotheses(self, t: float, *, runs: np.ndarray | None = None) -> Hypotheses:
         got = self.inner.hypotheses(t, runs=runs)
@@ -106,25 +113,8 @@ def test_the_set_of_the_runs_that_replan_is_their_rows_of_the_whole_set() -> Non
     assert checked.metrics == plain.metrics
 
 
-class WithoutRuns:
+class WithoutRuns(Wrapped):
     """An estimator of a user's own written before ``hypotheses`` took ``runs``."""
-
-    def __init__(self, inner: Estimator) -> None:
-        self.inner = inner
-        self.first_observation: np.ndarray | None = None
-
-    def initialise(self, t: float, truth: np.ndarray) -> None:
-        self.inner.initialise(t, truth)
-        self.first_observation = self.inner.first_observation
-
-    def observe_segment(self, log: FlightLog, *, t_end: float, final_leader: np.ndarray) -> None:
-        self.inner.observe_segment(log, t_end=t_end, final_leader=final_leader)
-
-    def retire(self, active: np.ndarray) -> None:
-        self.inner.retire(active)
-
-    def particle_sample(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        return self.inner.particle_sample(k)
 
     def hypotheses(self, t: float) -> Hypotheses:
         return self.inner.hypotheses(t)
