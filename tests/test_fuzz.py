@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from workbench.cli import main
@@ -171,6 +171,7 @@ def test_any_set_item_never_crashes(item: str) -> None:
 @settings(max_examples=40, deadline=None)
 @given(spec=cli_text, key=st.sampled_from(["planner.w1", "estimator.particles", "mission.seed", "leader.velocity",
                                            "planner.nope", "nope.w1", "w1"]))
+@example(spec="0\n0", key="planner.w1")  # found by this test: the value's newline reached the message
 def test_vary_specs_never_crash(spec: str, key: str) -> None:
     from workbench.sweep import SweepError, plan_sweep
 

@@ -242,7 +242,7 @@ def parse_spec(key: str, spec: str, *, kind: type = float) -> tuple[float | int,
     text = spec.strip()
     if len(text) >= 2 and text[0] + text[-1] in ("()", "[]"):
         text = text[1:-1].strip()
-    hint = (f"--vary {key}={spec}: cannot parse {spec!r}: expected a list V1,V2,... "
+    hint = (f"--vary {clip(key)}={clip(spec)}: cannot parse {spec!r}: expected a list V1,V2,... "
             f"or a range START:STOP:COUNT (COUNT ≥ 2 values, both ends included)")
     too_many = (f"--vary {clip(key)}={clip(spec)}: at most {MAX_AXIS_VALUES} values per axis "
                 f"(and {MAX_GRID_POINTS} grid points in all)")
