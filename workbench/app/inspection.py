@@ -184,8 +184,7 @@ def replan_table(batch: "MissionBatch", *, run: int = 0, current: int | None = N
 def nothing_to_fly(batch: "MissionBatch", *, run: int = 0) -> str | None:
     """Why a computed mission has nothing to draw (None when it has): the follower starts
     within ``r_dock`` of the docking point, so the mission ends at t = 0 with no plan."""
-    replanned = any(rec.row(run) >= 0 for rec in batch.records)
-    if replanned or not batch.metrics or batch.metrics[run]["end"] not in ("docked", "collision"):
+    if batch.records_of(run) or not batch.metrics or batch.metrics[run]["end"] not in ("docked", "collision"):
         return None
     how = "docked" if batch.metrics[run]["docked"] else "in contact (too fast: a collision)"
     return (f"the follower starts within r_dock = {batch.scenario.mission.r_dock:g} m of the docking point: "
@@ -204,7 +203,8 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
 
     sc = batch.scenario
     out: list[str] = []
-    if not any(rec.row(run) >= 0 for rec in batch.records):
+    mine = batch.records_of(run)
+    if not mine:
         return ["no re-plan happened (the mission ended at once)"]
     s = run_series(batch, run)
     start_sep = float(s["distance"][0]) if len(s["distance"]) else math.nan
@@ -212,12 +212,7 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
     inside: list[tuple[float, int, float]] = []
     infeasible: list[tuple[float, int, list[str]]] = []
     none: list[float] = []
-    n_replans = 0
-    for rec in batch.records:
-        row = rec.row(run)
-        if row < 0:
-            continue
-        n_replans += 1
+    for _, rec, row in mine:
         sel = int(rec.selected[row])
         mode = int(rec.mode[row])
         if sel < 0:
@@ -238,7 +233,7 @@ def mission_warnings(batch: "MissionBatch", *, run: int = 0) -> list[str]:
                    "straight in with no phase 1.")
     if infeasible:
         t, sel, broken = infeasible[0]
-        more = f" ({len(infeasible)} of {n_replans} re-plans)" if len(infeasible) > 1 else ""
+        more = f" ({len(infeasible)} of {len(mine)} re-plans)" if len(infeasible) > 1 else ""
         what = "; ".join(broken) if broken else "a follower limit"
         out.append(f"At t = {t:.2f} s every candidate breaks a limit{more}; the least costly (hypothesis {sel}) "
                    f"is flown: {what}.")

@@ -292,11 +292,11 @@ def build_scene_data(batch: "MissionBatch", *, run: int = 0) -> SceneData:
     # the paper's own solution, to the same hypothesis as the first selected plan
     paper: np.ndarray | None = None
     reason = "the first re-plan selected no path"
-    rec = next((r for r in batch.records if r.row(run) >= 0), None)  # this run's first re-plan
-    if rec is None:
+    mine = batch.records_of(run)
+    if not mine:
         reason = "the run never re-planned"
     else:
-        row = rec.row(run)
+        _, rec, row = mine[0]  # this run's first re-plan
         sel = int(rec.selected[row])
         if sel >= 0:
             lit = paper_literal_plan(

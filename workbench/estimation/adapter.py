@@ -50,6 +50,11 @@ class Hypotheses:
     n_l: np.ndarray
     ml: np.ndarray
 
+    def take(self, runs: np.ndarray) -> "Hypotheses":
+        """The rows of the runs ``runs`` (indices, (k,)), in that order (copies)."""
+        return Hypotheses(positions=self.positions[runs], velocities=self.velocities[runs],
+                          weights=self.weights[runs], valid=self.valid[runs], n_l=self.n_l[runs], ml=self.ml[runs])
+
 
 class SensorEstimator:
     """The sensor and what every estimator kind shares (R runs of one scenario).
@@ -187,10 +192,7 @@ class SensorEstimator:
                 ml = np.concatenate([hs.ml_position[j] + hs.ml_velocity[j] * dt, hs.ml_velocity[j]], axis=1)
                 return Hypotheses(positions=pos, velocities=vel, weights=hs.weights[j], valid=hs.valid[j],
                                   n_l=hs.n_l[j], ml=ml)
-            whole = self.hypotheses(t)  # a run that ended: its empty set, as below
-            return Hypotheses(positions=whole.positions[runs], velocities=whole.velocities[runs],
-                              weights=whole.weights[runs], valid=whole.valid[runs], n_l=whole.n_l[runs],
-                              ml=whole.ml[runs])
+            return self.hypotheses(t).take(runs)  # a run that ended: its empty set, as below
         if alive.size == self.n_runs:
             # p + v·dt with one temporary less (v·dt + p: the same sum)
             pos = np.multiply(hs.velocities, dt)

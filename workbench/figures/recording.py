@@ -236,10 +236,7 @@ def _events(batch: "MissionBatch", run: int) -> list[tuple[float, _Replan | _Swi
     plans = batch.paths[run]
     s = run_series(batch, run)
     t, fp = s["time"], s["follower_p"]
-    for k, rec in enumerate(batch.records):
-        i = rec.row(run)
-        if i < 0:
-            continue
+    for k, rec, i in batch.records_of(run):
         mask = rec.candidate[i]
         if not mask.any() and rec.selected[i] < 0:
             continue

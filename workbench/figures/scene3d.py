@@ -93,8 +93,7 @@ def figure_scene3d(batch: "MissionBatch", *, run: int = 0, max_candidates: int =
     sc = batch.scenario
     data: list[dict[str, Any]] = []
 
-    # the re-plans of this run: (record, its row)
-    held = [(rec, row) for rec in batch.records if (row := rec.row(run)) >= 0]
+    held = [(rec, row) for _, rec, row in batch.records_of(run)]
 
     # candidates (every re-plan), thin
     cand = [rec.candidate_paths(row)[rec.candidate[row]] for rec, row in held if rec.candidate[row].any()]

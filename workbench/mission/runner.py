@@ -151,6 +151,10 @@ class MissionBatch:
     def n_runs(self) -> int:
         return int(self.seeds.shape[0])
 
+    def records_of(self, run: int) -> list[tuple[int, ReplanRecord, int]]:
+        """The re-plans of run ``run``: (index into ``records``, the record, the run's row in it)."""
+        return [(k, rec, row) for k, rec in enumerate(self.records) if (row := rec.row(run)) >= 0]
+
     def summary(self) -> dict:
         return summarise(self.metrics)
 
@@ -280,9 +284,8 @@ def run_missions(
         # instants those are a few of the batch, and the set, start states and a record of
         # every run at every such instant were most of a Monte Carlo batch's serial time
         # and memory traffic (~1 GB of records for 400 runs)
-        whole = runs.size == r_runs
-        if runs.size:
-            hyp = est.hypotheses(t) if whole else _hypotheses_of(est, t, runs, by_runs=by_runs)
+        if runs.size:  # none when every run whose plan ended here stopped flying on the way
+            hyp = est.hypotheses(t) if runs.size == r_runs else _hypotheses_of(est, t, runs, by_runs=by_runs)
             if first:  # held per run for the whole mission (a run that is not flying never needs it)
                 first_approach = _approach_per_run(scenario, fb.follower_state[runs, :3], hyp.ml)
                 if isinstance(first_approach, str):
@@ -309,16 +312,8 @@ def run_missions(
                 raise ValueError(f"the selector answered for {np.shape(choice.paths)[0]} runs (record: "
                                  f"{np.shape(choice.record.selected)[0]}) at t = {t:g} s; it was handed {runs.size}, "
                                  "the runs that re-plan, and must answer for each of them")
-            new_paths = choice.paths
-            now_committed = choice.committed
-            if not whole:
-                new_paths = np.full((r_runs, new_paths.shape[1]), np.nan)
-                new_paths[runs] = choice.paths
-                now_committed = committed.copy()
-                now_committed[runs] = choice.committed
-            newly = now_committed & ~committed
-            commit_time[newly] = t
-            committed = now_committed
+            commit_time[runs[choice.committed & ~committed[runs]]] = t
+            committed[runs] = choice.committed
             # bounded per re-plan, and no views into the estimator; with no candidate paths
             # kept, the flown candidate alone is (the metrics need no other)
             rec = compact_record(choice.record, keep=RECORD_CANDIDATES if keep_candidates > 0 else 1, owned=owned)
@@ -327,21 +322,20 @@ def run_missions(
             records.append(replace(rec, runs=runs))
             if record_particles:
                 particles.append(est.particle_sample(record_particles))
-        else:  # every run whose plan ended here stopped flying on the way
-            new_paths = np.full((r_runs, 1), np.nan)
-        fresh = replan & ~np.isnan(new_paths[:, 0])
-        if fresh.any():
-            idx = np.flatnonzero(fresh)
-            fb.set_follower_paths(new_paths[fresh], runs=idx)
-            has_plan[idx] = True
-            ends = new_paths[fresh, I_T0] + new_paths[fresh, I_TF]
-            # re-plan at the first control step at or after the plan's end
-            end_steps = np.ceil(ends / dt - 1e-9).astype(np.int64)
-            end_steps = -(-end_steps // control_every) * control_every
-            plan_end[idx] = np.maximum(end_steps, step + control_every)
-            for r in idx:
-                path_times[r].append(t)
-                paths[r].append(new_paths[r].copy())
+            fresh = ~np.isnan(choice.paths[:, 0])  # NaN rows keep the plan in force
+            if fresh.any():
+                idx = runs[fresh]
+                new_paths = choice.paths[fresh]
+                fb.set_follower_paths(new_paths, runs=idx)
+                has_plan[idx] = True
+                ends = new_paths[:, I_T0] + new_paths[:, I_TF]
+                # re-plan at the first control step at or after the plan's end
+                end_steps = np.ceil(ends / dt - 1e-9).astype(np.int64)
+                end_steps = -(-end_steps // control_every) * control_every
+                plan_end[idx] = np.maximum(end_steps, step + control_every)
+                for r, row in zip(idx, new_paths):
+                    path_times[r].append(t)
+                    paths[r].append(row.copy())
         next_scheduled = (step // period_steps + 1) * period_steps
         live_ends = plan_end[fb.active] if replan_at_end else np.zeros(0, dtype=np.int64)
         next_end = int(live_ends.min()) if live_ends.size else next_scheduled
@@ -371,11 +365,7 @@ def _takes_runs(est: Estimator) -> bool:
 
 def _hypotheses_of(est: Estimator, t: float, runs: np.ndarray, *, by_runs: bool) -> Hypotheses:
     """The set at ``t`` of the runs ``runs``: asked for them alone, or the rows of the whole set."""
-    if by_runs:
-        return est.hypotheses(t, runs=runs)
-    whole = est.hypotheses(t)
-    return replace(whole, positions=whole.positions[runs], velocities=whole.velocities[runs],
-                   weights=whole.weights[runs], valid=whole.valid[runs], n_l=whole.n_l[runs], ml=whole.ml[runs])
+    return est.hypotheses(t, runs=runs) if by_runs else est.hypotheses(t).take(runs)
 
 
 def _start_states(
